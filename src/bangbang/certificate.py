@@ -1,0 +1,274 @@
+"""The co-state boundary-value problem and the Pontryagin certificate (the paper's Section 1.3).
+
+Given converged switch times, ``λ(0)`` solves the linear equations ``φ(t_i) = 0`` at every
+switch and ``H(tf) = 0``; the certificate then checks the whole interval: ``φ`` has the sign
+that selects each arc's level, its zeros are exactly the switch times and simple, ``H ≡ 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+__all__ = ["Certificate", "certify"]
+
+# Tolerances, each relative to the scale of the quantity it bounds.
+#: Co-state BVP residual ``‖R λ0 - r‖ / (‖R‖‖λ0‖ + 1)``: the equations are solved by an SVD, so
+#: anything above rounding (≈1e-15) times a generous conditioning factor means inconsistency.
+COSTATE_RESIDUAL_TOL = 1e-8
+#: ``max |H| / max(1, max |λᵀ f|)`` on the grid: H is constant on each arc of a linear system,
+#: so its variation is rounding in the products λᵀf.
+HAMILTONIAN_TOL = 1e-8
+#: Slope of ``φ`` at a switch relative to ``max|φ| / tf``: a smaller slope is a (numerically)
+#: double zero, where φ touches zero instead of crossing it.
+SIMPLE_ZERO_TOL = 1e-6
+#: ``|φ|`` below this fraction of ``max|φ|`` away from the switches is treated as touching
+#: zero; it is far above rounding and far below any honest margin.
+TOUCH_TOL = 1e-9
+#: Boundary residual ``‖x(tf) - xf‖ / max(1, ‖xf‖)`` for the certificate to apply at all.
+BOUNDARY_TOL = 1e-8
+#: Central part of each arc over which the sign margin is measured (ends excluded because
+#: φ vanishes linearly at the switches).
+_MARGIN_TRIM = 0.1
+
+
+@dataclass
+class Certificate:
+    """Outcome of the Pontryagin check.
+
+    Attributes
+    ----------
+    passed : bool
+        All checks held.
+    scope : str
+        ``"global"``: for a controllable (normal) linear system a passed check proves the
+        control is the unique time-optimal one.  ``"local"``: the necessary conditions hold
+        (nonlinear systems).
+    costate0 : ndarray
+        ``λ(0)`` from the co-state BVP.
+    reasons : list of str
+        Why it failed (empty when passed).
+    sign_margin : float
+        ``min s·φ(t) / max|φ|`` over the central 80 % of every arc, where ``s = -1`` on
+        ``umax`` arcs and ``+1`` on ``umin`` arcs; positive when the signs are right.
+    min_switch_slope : float
+        Smallest ``s·φ'(t_i)`` at a switch relative to ``max|φ| / tf`` (positive: φ crosses
+        zero in the direction that flips the control).
+    max_abs_hamiltonian : float
+        ``max |H(t)|`` on the grid.
+    costate_residual : float
+        Relative residual of the co-state BVP.
+    boundary_residual : float
+        ``‖x(tf) - xf‖₂``.
+    samples_per_arc : int
+        Grid size used on each arc.
+    """
+
+    passed: bool
+    scope: str
+    costate0: np.ndarray
+    reasons: list = field(default_factory=list)
+    sign_margin: float = float("nan")
+    min_switch_slope: float = float("nan")
+    max_abs_hamiltonian: float = float("nan")
+    costate_residual: float = float("nan")
+    boundary_residual: float = float("nan")
+    samples_per_arc: int = 0
+    statement: str = ""
+    grid: dict = field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields (DESIGN.md §3)."""
+        return {
+            "passed": bool(self.passed),
+            "scope": self.scope,
+            "costate0": [float(v) for v in self.costate0],
+            "reasons": list(self.reasons),
+            "statement": self.statement,
+            "sign_margin": float(self.sign_margin),
+            "min_switch_slope": float(self.min_switch_slope),
+            "max_abs_hamiltonian": float(self.max_abs_hamiltonian),
+            "costate_residual": float(self.costate_residual),
+            "boundary_residual": float(self.boundary_residual),
+            "samples_per_arc": int(self.samples_per_arc),
+        }
+
+
+def _samples_per_arc(A: np.ndarray, durations: np.ndarray) -> int:
+    # resolve the fastest oscillation of φ with ≥ 16 points per period on the longest arc
+    rate = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    needed = 16 * float(np.max(durations)) * rate / (2 * np.pi)
+    count = 64
+    while count < needed and count < 2**14:
+        count *= 2
+    return count
+
+
+def certify(problem, levels, switch_times, final_time: float) -> Certificate:
+    """Solve the co-state BVP and check Pontryagin's conditions on the whole interval.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+    levels : array_like, shape (N + 1,)
+    switch_times : array_like, shape (N,)
+    final_time : float
+
+    Returns
+    -------
+    Certificate
+
+    References
+    ----------
+    The paper, Section 1.3 (Eqs. 15a, 15b); L. S. Pontryagin et al., *The Mathematical Theory
+    of Optimal Processes* (1962); for the uniqueness of time-optimal controls of normal linear
+    systems, H. Hermes and J. P. LaSalle, *Functional Analysis and Time Optimal Control* (1969).
+    """
+    dyn = problem.dynamics
+    A, B = dyn.A, dyn.B
+    levels = np.asarray(levels, dtype=float)
+    switch_times = np.asarray(switch_times, dtype=float)
+    edges = np.concatenate([[0.0], switch_times, [final_time]])
+    durations = np.diff(edges)
+    reasons: list[str] = []
+    scope = "global" if problem.is_linear else "local"
+
+    nodes, _ = dyn.propagate(problem.x0, levels, durations)
+    boundary_residual = float(np.linalg.norm(nodes[-1] - problem.xf))
+    if boundary_residual > BOUNDARY_TOL * max(1.0, float(np.linalg.norm(problem.xf))):
+        reasons.append(
+            f"the control does not reach the target (‖x(tf) - xf‖ = {boundary_residual:.1e})"
+        )
+    off_bounds = [
+        k + 1 for k, u in enumerate(levels) if not (u == problem.umax or u == problem.umin)
+    ]
+    if off_bounds:
+        reasons.append(f"arcs {off_bounds} are not at a control bound: the control is not bang-bang")
+
+    # co-state BVP: λ(t) = Ψ(t) λ(0); rows φ(t_i) = Bᵀ Ψ(t_i) λ0 = 0 and H(tf) = 0
+    transitions = dyn.costate_transition(np.append(switch_times, final_time))
+    rows = np.empty((len(switch_times) + 1, problem.n))
+    rows[:-1] = np.einsum("a,kab->kb", B, transitions[:-1])
+    f_final = dyn.rhs(nodes[-1], levels[-1])
+    rows[-1] = f_final @ transitions[-1]
+    rhs = np.zeros(len(rows))
+    rhs[-1] = -1.0
+    costate0, *_ = np.linalg.lstsq(rows, rhs, rcond=None)
+    costate_residual = float(
+        np.linalg.norm(rows @ costate0 - rhs)
+        / (np.linalg.norm(rows, 2) * np.linalg.norm(costate0) + 1.0)
+    )
+    if costate_residual > COSTATE_RESIDUAL_TOL:
+        reasons.append(
+            f"the co-state BVP has no solution (relative residual {costate_residual:.1e}): no λ"
+            " makes φ vanish at every switch with H(tf) = 0"
+        )
+    if len(rows) < problem.n:
+        reasons.append(
+            f"{len(switch_times)} switches give fewer co-state conditions than the {problem.n} "
+            "states: λ(0) is not unique and the certificate is not conclusive"
+        )
+
+    # the grid: states and co-states on count + 1 points per arc
+    count = _samples_per_arc(A, durations)
+    costate_nodes = np.einsum("kab,b->ka", dyn.costate_transition(edges[:-1]), costate0)
+    costates = dyn.sample_costates(costate_nodes, durations, count)
+    states = dyn.sample_arcs(nodes, levels, durations, count)
+    phi = costates @ B  # (arcs, count + 1)
+    drift = np.einsum("kja,ab->kjb", states, A.T) + levels[:, None, None] * B
+    work = np.einsum("kja,kja->kj", costates, drift)
+    hamiltonian = 1.0 + work
+    scale = float(np.max(np.abs(phi)))
+    if not scale > 0:
+        scale = 1.0
+        reasons.append("the switching function vanishes identically (singular arc)")
+    max_abs_h = float(np.max(np.abs(hamiltonian)))
+    if max_abs_h > HAMILTONIAN_TOL * max(1.0, float(np.max(np.abs(work)))):
+        reasons.append(f"H is not identically zero (max |H| = {max_abs_h:.1e})")
+
+    # sign: φ < 0 selects umax, φ > 0 selects umin
+    expected = np.where(levels == problem.umax, -1.0, 1.0)
+    signed = expected[:, None] * phi / scale
+    interior = signed[:, 1:-1]
+    trim = max(1, int(_MARGIN_TRIM * count))
+    sign_margin = float(np.min(signed[:, trim : count + 1 - trim]))
+    times = edges[:-1, None] + durations[:, None] * (np.arange(count + 1) / count)[None, :]
+    bad = interior < -TOUCH_TOL
+    for k in np.flatnonzero(np.any(bad, axis=1)):
+        where = times[k, 1:-1][bad[k]]
+        reasons.append(
+            f"φ has the wrong sign on arc {k + 1} for t in [{where.min():.6g}, {where.max():.6g}]"
+            f" (level {levels[k]:g}): extra switches are needed there"
+        )
+    # touches: a small local minimum of s·φ between grid points may hide a double zero
+    touches = _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, scale)
+    for k, t_touch, value in touches:
+        if not np.any(bad[k]):
+            reasons.append(
+                f"φ touches or crosses zero at t = {t_touch:.6g} inside arc {k + 1} "
+                f"(s·φ/max|φ| = {value:.1e}): the control is not strictly bang-bang there"
+            )
+
+    # simple zeros at the switches: φ' = -Bᵀ Aᵀ λ, crossing in the direction of the flip
+    slopes = -(costate_nodes[1:] @ A) @ B
+    direction = expected[1:] - expected[:-1]  # +2 when φ goes from - to +, -2 for + to -
+    tf_scale = scale / final_time
+    if len(slopes):
+        normalised = 0.5 * direction * slopes / tf_scale
+        min_slope = float(np.min(normalised))
+        for i in np.flatnonzero(normalised <= SIMPLE_ZERO_TOL):
+            state = "crosses the wrong way" if normalised[i] < 0 else "does not cross"
+            reasons.append(
+                f"φ {state} at switch {i + 1} (t = {switch_times[i]:.6g}): not a simple zero"
+            )
+    else:
+        min_slope = float("inf")
+
+    if scope == "global":
+        statement = (
+            "proves global time-optimality: the system is controllable (normal), so the "
+            "extremal control is the unique time-optimal one"
+        )
+    else:
+        statement = "proves the necessary conditions of Pontryagin's principle (a local statement)"
+    passed = not reasons
+    if not passed:
+        statement = "no proof: the necessary conditions fail"
+    return Certificate(
+        passed=passed,
+        scope=scope,
+        costate0=costate0,
+        reasons=reasons,
+        sign_margin=sign_margin,
+        min_switch_slope=min_slope,
+        max_abs_hamiltonian=max_abs_h,
+        costate_residual=costate_residual,
+        boundary_residual=boundary_residual,
+        samples_per_arc=count,
+        statement=statement,
+        grid={"t": times, "phi": phi, "H": hamiltonian, "x": states, "lambda": costates},
+    )
+
+
+def _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, scale):
+    """Minimise ``s·φ`` near small interior local minima of the grid values."""
+    from scipy.optimize import minimize_scalar
+
+    found = []
+    left, mid, right = interior[:, :-2], interior[:, 1:-1], interior[:, 2:]
+    candidates = np.argwhere((mid <= left) & (mid <= right) & (mid < 1e-2))
+    for k, j in candidates[:50]:
+        start = edges[k]
+        t_lo, t_hi = times[k, j + 1], times[k, j + 3]
+
+        def signed_phi(t, k=k, start=start):
+            lam = expm(-dyn.A.T * (t - start)) @ costate_nodes[k]
+            return expected[k] * float(lam @ B) / scale
+
+        best = minimize_scalar(signed_phi, bounds=(t_lo, t_hi), method="bounded",
+                               options={"xatol": 1e-12 * max(1.0, t_hi)})
+        if best.fun < TOUCH_TOL:
+            found.append((int(k), float(best.x), float(best.fun)))
+    return found

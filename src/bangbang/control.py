@@ -1,0 +1,128 @@
+"""Piecewise-constant (bang-bang) controls."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["BangBang"]
+
+
+class BangBang:
+    """A piecewise-constant control: ``levels[k]`` on ``[t_k, t_{k+1})``.
+
+    Parameters
+    ----------
+    levels : array_like, shape (N + 1,)
+        The control value on each arc.
+    switch_times : array_like, shape (N,)
+        Strictly increasing times in ``(0, final_time)``.
+    final_time : float
+        End of the last arc.
+
+    Examples
+    --------
+    >>> u = BangBang([1, -1], [1.0], 2.0)
+    >>> u([0.5, 1.5])
+    array([ 1., -1.])
+    """
+
+    def __init__(self, levels, switch_times, final_time: float):
+        levels = np.array(levels, dtype=float).reshape(-1)
+        switch_times = np.array(switch_times, dtype=float).reshape(-1)
+        final_time = float(final_time)
+        if len(levels) != len(switch_times) + 1:
+            raise InputError(
+                f"`levels` must have one more entry than `switch_times`: got {len(levels)} "
+                f"levels and {len(switch_times)} switch times"
+            )
+        if not (np.all(np.isfinite(levels)) and np.all(np.isfinite(switch_times))):
+            raise InputError("`levels` and `switch_times` must be finite")
+        if not np.isfinite(final_time) or final_time <= 0:
+            raise InputError(f"`final_time` must be positive and finite, got {final_time}")
+        edges = np.concatenate([[0.0], switch_times, [final_time]])
+        if np.any(np.diff(edges) <= 0):
+            raise InputError(
+                "`switch_times` must be strictly increasing inside (0, final_time), got "
+                f"{switch_times.tolist()} with final_time={final_time}"
+            )
+        self.levels = levels
+        self.switch_times = switch_times
+        self.final_time = final_time
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Arc boundaries ``[0, t_1, …, t_N, tf]``."""
+        return np.concatenate([[0.0], self.switch_times, [self.final_time]])
+
+    @property
+    def durations(self) -> np.ndarray:
+        """Arc lengths."""
+        return np.diff(self.edges)
+
+    def __call__(self, t):
+        """Control value at time(s) ``t``; zero outside ``[0, tf]``.
+
+        At a switch time the value of the arc that starts there is returned.
+        """
+        t = np.asarray(t, dtype=float)
+        index = np.searchsorted(self.switch_times, t, side="right")
+        value = self.levels[index]
+        return np.where((t >= 0) & (t <= self.final_time), value, 0.0)
+
+    def sample(self, period: float):
+        """Zero-order-hold samples for a digital controller.
+
+        Parameters
+        ----------
+        period : float
+            Sample period; samples are taken at ``k·period`` for ``0 <= k·period < tf``.
+
+        Returns
+        -------
+        times, values : ndarray
+            Sample instants and the control held from each of them.
+
+        Notes
+        -----
+        Switches between samples are moved to the next sample, so the sampled control is not
+        time-optimal; choose ``period`` well below the shortest arc (``min(durations)``).
+        """
+        period = float(period)
+        if not np.isfinite(period) or period <= 0:
+            raise InputError(f"`period` must be positive, got {period}")
+        count = int(np.ceil(self.final_time / period - 1e-12))
+        times = np.arange(count) * period
+        return times, self(times)
+
+    def table(self):
+        """The arcs as rows ``(start, end, level)``."""
+        edges = self.edges
+        return np.column_stack([edges[:-1], edges[1:], self.levels])
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """Export the arcs as CSV (columns ``start,end,level``; seconds and control units).
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Where to write; the text is returned in any case.
+        """
+        buffer = io.StringIO()
+        buffer.write("start,end,level\n")
+        for start, end, level in self.table():
+            buffer.write(f"{start:.17g},{end:.17g},{level:.17g}\n")
+        text = buffer.getvalue()
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    def __repr__(self) -> str:
+        return (
+            f"BangBang(levels={self.levels.tolist()}, switch_times={self.switch_times.tolist()},"
+            f" final_time={self.final_time!r})"
+        )

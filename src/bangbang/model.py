@@ -1,0 +1,171 @@
+"""Parametrised linear models: matrices whose entries are expressions in named parameters.
+
+Built-in models and TOML problem files both become a :class:`LinearModel`; ``model.problem()``
+evaluates the expressions and returns a :class:`TimeOptimalProblem`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .errors import InputError
+from .expressions import Expression, parse_expression
+from .problem import TimeOptimalProblem
+
+__all__ = ["LinearModel"]
+
+
+def _parse_vector(entries, names, where: str) -> list[Expression]:
+    if isinstance(entries, str | int | float) or not isinstance(entries, Sequence):
+        raise InputError(f"`{where}` must be a list of numbers or expressions")
+    return [parse_expression(e, names, where=f"{where}[{i}]") for i, e in enumerate(entries)]
+
+
+class LinearModel:
+    """``x' = A(p) x + B(p) u`` with boundary conditions and bounds that may depend on ``p``.
+
+    Parameters
+    ----------
+    name : str
+        Model name (recorded in results).
+    A : nested sequence of str or number, shape (n, n)
+        Entries are numbers or expressions in the parameters (see :mod:`bangbang.expressions`).
+    B : sequence of str or number, shape (n,)
+    parameters : mapping of str to float
+        Parameter names and default values.
+    x0, xf : sequence of str or number, shape (n,)
+    umax : str or number, default 1
+    umin : str or number, optional
+        Defaults to ``-umax``.
+    state_names : sequence of str, optional
+    positive : sequence of str, optional
+        Parameters that must be positive (masses, stiffnesses, lengths).
+    nonnegative : sequence of str, optional
+        Parameters that must be non-negative (damping).
+    description : str, optional
+    """
+
+    def __init__(
+        self,
+        name: str,
+        A,
+        B,
+        parameters: Mapping[str, float],
+        x0,
+        xf,
+        umax=1.0,
+        umin=None,
+        *,
+        state_names: Sequence[str] | None = None,
+        positive: Sequence[str] = (),
+        nonnegative: Sequence[str] = (),
+        description: str = "",
+    ):
+        self.name = name
+        self.defaults = {}
+        for key, value in parameters.items():
+            self.defaults[key] = _check_value(key, value)
+        names = list(self.defaults)
+        if isinstance(A, str) or not isinstance(A, Sequence) or not A:
+            raise InputError("`A` must be a list of rows")
+        n = len(A)
+        rows = []
+        for i, row in enumerate(A):
+            if isinstance(row, str | int | float) or not isinstance(row, Sequence):
+                raise InputError(f"`A[{i}]` must be a list of {n} entries")
+            if len(row) != n:
+                raise InputError(f"`A` must be square: row {i} has {len(row)} entries, not {n}")
+            rows.append([parse_expression(e, names, where=f"A[{i}][{j}]") for j, e in enumerate(row)])
+        self.A = rows
+        self.B = _parse_vector(B, names, "B")
+        self.x0 = _parse_vector(x0, names, "x0")
+        self.xf = _parse_vector(xf, names, "xf")
+        for label, vector in (("B", self.B), ("x0", self.x0), ("xf", self.xf)):
+            if len(vector) != n:
+                raise InputError(f"`{label}` must have {n} entries to match `A` ({n}×{n}), "
+                                 f"got {len(vector)}")
+        self.umax = parse_expression(umax, names, where="umax")
+        self.umin = None if umin is None else parse_expression(umin, names, where="umin")
+        self.n = n
+        self.state_names = list(state_names) if state_names else [f"x{i + 1}" for i in range(n)]
+        if len(self.state_names) != n:
+            raise InputError(f"`state_names` must have {n} entries, got {len(self.state_names)}")
+        for key in (*positive, *nonnegative):
+            if key not in self.defaults:
+                raise InputError(f"constraint on unknown parameter `{key}`")
+        self.positive = tuple(positive)
+        self.nonnegative = tuple(nonnegative)
+        self.description = description
+
+    @property
+    def parameter_names(self) -> list[str]:
+        """Names of the parameters, in declaration order."""
+        return list(self.defaults)
+
+    def values(self, overrides: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Defaults updated by ``overrides``, validated.
+
+        Raises
+        ------
+        InputError
+            For an unknown name, a non-finite value, or a violated sign constraint.
+        """
+        values = dict(self.defaults)
+        for key, value in (overrides or {}).items():
+            if key not in values:
+                known = ", ".join(self.defaults) or "none"
+                raise InputError(
+                    f"unknown parameter `{key}` for model {self.name} (known: {known})"
+                )
+            values[key] = _check_value(key, value)
+        for key in self.positive:
+            if not values[key] > 0:
+                raise InputError(f"`{key}` must be positive, got {values[key]:g}")
+        for key in self.nonnegative:
+            if not values[key] >= 0:
+                raise InputError(f"`{key}` must be non-negative, got {values[key]:g}")
+        return values
+
+    def matrices(self, values: Mapping[str, float]):
+        """Numeric ``A`` and ``B`` at the given parameter values."""
+        A = np.array([[e.evaluate(values) for e in row] for row in self.A])
+        B = np.array([e.evaluate(values) for e in self.B])
+        return A, B
+
+    def problem(self, overrides: Mapping[str, float] | None = None, **kwargs) -> TimeOptimalProblem:
+        """The numeric problem at the default parameters updated by ``overrides``.
+
+        Parameters
+        ----------
+        overrides : mapping, optional
+            Parameter values; keyword arguments are merged into it (``model.problem(k=1.2)``).
+        """
+        merged = {**(overrides or {}), **kwargs}
+        values = self.values(merged)
+        A, B = self.matrices(values)
+        x0 = [e.evaluate(values) for e in self.x0]
+        xf = [e.evaluate(values) for e in self.xf]
+        umax = self.umax.evaluate(values)
+        umin = None if self.umin is None else self.umin.evaluate(values)
+        return TimeOptimalProblem(
+            A, B, x0, xf, umax, umin, name=self.name, state_names=self.state_names,
+            parameters=values, model=self,
+        )
+
+    def __repr__(self) -> str:
+        return f"LinearModel({self.name!r}, n={self.n}, parameters={self.defaults})"
+
+
+def _check_value(key: str, value) -> float:
+    if isinstance(value, bool):
+        raise InputError(f"parameter `{key}` must be a number, got a boolean")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"parameter `{key}` must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise InputError(f"parameter `{key}` must be finite, got {value!r}")
+    return number

@@ -1,0 +1,37 @@
+"""Built-in models, by name.
+
+>>> from bangbang import models
+>>> models.names()
+['two-mass-spring']
+"""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from .two_mass_spring import two_mass_spring
+from .two_mass_spring import model as _two_mass_spring_model
+
+__all__ = ["get", "names", "two_mass_spring"]
+
+_REGISTRY = {"two-mass-spring": _two_mass_spring_model}
+
+
+def names() -> list[str]:
+    """Names of the built-in models."""
+    return list(_REGISTRY)
+
+
+def get(name: str):
+    """The parametrised built-in model called ``name``.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    """
+    try:
+        return _REGISTRY[name]()
+    except KeyError:
+        raise InputError(
+            f"unknown model `{name}` (built-in: {', '.join(_REGISTRY)}; or give a .toml file)"
+        ) from None

@@ -1,0 +1,175 @@
+"""The minimum-time problem: dynamics, boundary conditions and control bounds."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .dynamics import LinearDynamics
+from .errors import InputError
+
+__all__ = ["TimeOptimalProblem", "controllability_margin"]
+
+#: Relative PBH margin below which (A, B) counts as uncontrollable.  The margin
+#: ``min_λ σ_min([A - λI, B]) / ‖[A B]‖`` over the eigenvalues λ of A estimates the relative
+#: distance to the nearest uncontrollable pair (Eising 1984).  Below 1e-9 the pair is
+#: uncontrollable within a relative perturbation of 1e-9 — far below any model's accuracy, and
+#: the time-optimal control of such a pair cannot be computed reliably in double precision.
+CONTROLLABILITY_TOL = 1e-9
+
+
+def _matrix(value, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"`{name}` must be an array of numbers") from None
+    if shape is not None and array.shape != shape:
+        expected = "×".join(map(str, shape))
+        got = "×".join(map(str, array.shape)) or "a scalar"
+        raise InputError(f"`{name}` must have shape {expected}, got {got}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"`{name}` contains NaN or infinite entries")
+    return array
+
+
+def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
+    """Relative Popov–Belevitch–Hautus margin of ``(A, B)``.
+
+    Returns ``min_λ σ_min([A - λI, B]) / ‖[A B]‖₂`` over the eigenvalues ``λ`` of ``A``: zero for
+    an uncontrollable pair, of order one for a well controllable one.
+
+    References
+    ----------
+    R. Eising, "Between controllable and uncontrollable", Systems & Control Letters 4 (1984).
+    """
+    n = A.shape[0]
+    B = B.reshape(n, -1)
+    scale = np.linalg.norm(np.hstack([A, B]), 2)
+    if scale == 0.0:
+        return 0.0
+    margin = np.inf
+    for eigenvalue in np.linalg.eigvals(A):
+        pencil = np.hstack([A - eigenvalue * np.eye(n), B])
+        margin = min(margin, np.linalg.svd(pencil, compute_uv=False)[-1])
+    return float(margin / scale)
+
+
+class TimeOptimalProblem:
+    """Steer ``x' = A x + B u`` from ``x0`` to ``xf`` in minimum time with ``umin <= u <= umax``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n), or a state-space object
+        The system matrix.  An object with attributes ``A`` and ``B`` (e.g. a
+        ``control.StateSpace`` from python-control) may be passed instead, with ``B`` omitted.
+    B : array_like, shape (n,) or (n, 1)
+        The input vector (single input).
+    x0, xf : array_like, shape (n,)
+        Initial and target states.
+    umax : float, default 1.0
+        Upper control bound.
+    umin : float, optional
+        Lower control bound; defaults to ``-umax``.
+    name : str, optional
+        A label used in reports.
+    state_names : sequence of str, optional
+        Names of the states, for plots and tables.
+    parameters : mapping, optional
+        The parameter values the matrices were built from (recorded in results).
+    model : object, optional
+        The parametrised model the problem came from, if any.
+
+    Raises
+    ------
+    InputError
+        On wrong shapes, non-finite entries, ``umin >= umax``, an uncontrollable pair, or
+        ``x0 == xf``.
+    """
+
+    def __init__(
+        self,
+        A,
+        B=None,
+        x0=None,
+        xf=None,
+        umax: float = 1.0,
+        umin: float | None = None,
+        *,
+        name: str | None = None,
+        state_names: Sequence[str] | None = None,
+        parameters: Mapping[str, float] | None = None,
+        model=None,
+    ):
+        if B is None and hasattr(A, "A") and hasattr(A, "B"):
+            A, B = np.asarray(A.A), np.asarray(A.B)
+            if B.ndim == 2 and B.shape[1] != 1:
+                raise InputError(f"`B` must have a single input column, got {B.shape[1]}")
+        if B is None:
+            raise InputError("`B` is required (or pass a state-space object as `A`)")
+        if x0 is None or xf is None:
+            raise InputError("`x0` and `xf` are both required")
+        A = _matrix(A, "A")
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+            got = "×".join(map(str, A.shape)) or "a scalar"
+            raise InputError(f"`A` must be a square n×n matrix, got {got}")
+        n = A.shape[0]
+        B = _matrix(B, "B")
+        if B.ndim == 2 and B.shape[1] == 1:
+            B = B[:, 0]
+        if B.ndim != 1:
+            raise InputError(
+                f"`B` must be a vector of {n} entries (single input), got shape "
+                f"{'×'.join(map(str, B.shape))}"
+            )
+        if B.shape[0] != n:
+            raise InputError(f"`B` must have {n} rows to match `A` ({n}×{n}), got {B.shape[0]}")
+        self.x0 = _matrix(x0, "x0", (n,))
+        self.xf = _matrix(xf, "xf", (n,))
+        umax = float(_matrix(umax, "umax", ()))
+        umin = -umax if umin is None else float(_matrix(umin, "umin", ()))
+        if not umin < umax:
+            raise InputError(f"`umin` must be smaller than `umax`, got umin={umin}, umax={umax}")
+        if np.array_equal(self.x0, self.xf):
+            raise InputError("`xf` equals `x0`: there is nothing to steer (minimum time is 0)")
+        margin = controllability_margin(A, B)
+        if margin < CONTROLLABILITY_TOL:
+            raise InputError(
+                f"(`A`, `B`) is not controllable (PBH margin {margin:.1e} < "
+                f"{CONTROLLABILITY_TOL:.0e}): some states cannot be steered by the input;"
+                " remove them or change `B`"
+            )
+        self.dynamics = LinearDynamics(A, B)
+        self.umax = umax
+        self.umin = umin
+        self.n = n
+        self.name = name or "problem"
+        if state_names is None:
+            state_names = [f"x{i + 1}" for i in range(n)]
+        if len(state_names) != n:
+            raise InputError(f"`state_names` must have {n} entries, got {len(state_names)}")
+        self.state_names = list(state_names)
+        self.parameters = dict(parameters or {})
+        self.model = model
+        self.controllability_margin = margin
+
+    @property
+    def A(self) -> np.ndarray:
+        """The system matrix."""
+        return self.dynamics.A
+
+    @property
+    def B(self) -> np.ndarray:
+        """The input vector."""
+        return self.dynamics.B
+
+    @property
+    def is_linear(self) -> bool:
+        """True for linear dynamics (the certificate then proves global optimality)."""
+        return True
+
+    def __repr__(self) -> str:
+        return (
+            f"TimeOptimalProblem(name={self.name!r}, n={self.n}, "
+            f"umin={self.umin:g}, umax={self.umax:g})"
+        )

@@ -1,0 +1,305 @@
+"""Solving a problem end to end, and the result object."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import expm
+
+from .certificate import Certificate, certify
+from .control import BangBang
+from .errors import InputError
+from .initial import heuristic_guesses
+from .shooting import ShootingResult, shoot
+
+__all__ = ["Solution", "solve"]
+
+SOLVED, NOT_CERTIFIED, NOT_CONVERGED = 0, 1, 2
+
+
+class Solution:
+    """A computed bang-bang control with its certificate.
+
+    Modelled on ``scipy.optimize.OptimizeResult``: ``success``, ``status``, ``message`` and
+    counters, plus the control, the exact trajectory and the co-states.
+
+    Attributes
+    ----------
+    success : bool
+        Converged **and** certified.
+    status : int
+        0 solved and certified, 1 converged but not certified, 2 not converged.
+    message : str
+        What happened; on failure, why and what to try.
+    problem : TimeOptimalProblem
+    control : BangBang
+        Levels, switch times and final time (the last iterate when not converged).
+    converged : bool
+        The state BVP was solved to ``tol``.
+    iterations : int
+        Newton iterations of the successful (or last) attempt.
+    residual_norm : float
+        ``‖x(tf) - xf‖₂``.
+    residual_history : list of float
+        ``‖x(tf) - xf‖₂`` at every iterate.
+    certificate : Certificate or None
+        None when the state BVP did not converge.
+    init : dict
+        How the guess was obtained (``method``, ``attempts``).
+    solve_time : float
+        Wall time of the solve in seconds.
+    """
+
+    def __init__(self, problem, shooting: ShootingResult, certificate: Certificate | None,
+                 init: dict, solve_time: float, settings: dict):
+        self.problem = problem
+        self.shooting = shooting
+        self.certificate = certificate
+        self.init = init
+        self.solve_time = solve_time
+        self.settings = settings
+        self.control = BangBang(shooting.levels, shooting.switch_times, shooting.final_time)
+        self.converged = shooting.converged
+        if not shooting.converged:
+            self.status, self.message = NOT_CONVERGED, shooting.message
+        elif certificate is None or not certificate.passed:
+            reasons = "; ".join(certificate.reasons) if certificate else "not checked"
+            self.status = NOT_CERTIFIED
+            self.message = (
+                f"converged but not certified: {reasons}. The switching structure is not "
+                "optimal; try another number of switches or levels"
+            )
+        else:
+            self.status = SOLVED
+            self.message = f"solved and certified ({certificate.scope}): {certificate.statement}"
+        self.success = self.status == SOLVED
+
+    # -- the numbers -------------------------------------------------------------------------
+    @property
+    def levels(self) -> np.ndarray:
+        """Control level of each arc."""
+        return self.control.levels
+
+    @property
+    def switch_times(self) -> np.ndarray:
+        """Switch times ``t_1 … t_N``."""
+        return self.control.switch_times
+
+    @property
+    def final_time(self) -> float:
+        """Final time ``tf``."""
+        return self.control.final_time
+
+    @property
+    def iterations(self) -> int:
+        """Newton iterations."""
+        return self.shooting.iterations
+
+    @property
+    def residual_norm(self) -> float:
+        """``‖x(tf) - xf‖₂``."""
+        return self.shooting.residual_norm
+
+    @property
+    def residual_history(self) -> list:
+        """``‖x(tf) - xf‖₂`` at every iterate."""
+        return list(self.shooting.history)
+
+    @property
+    def costate0(self) -> np.ndarray | None:
+        """``λ(0)`` from the co-state BVP (None when not converged)."""
+        return None if self.certificate is None else self.certificate.costate0
+
+    # -- trajectories ------------------------------------------------------------------------
+    def _arc_index(self, t):
+        t = np.asarray(t, dtype=float)
+        if np.any((t < 0) | (t > self.final_time)) or not np.all(np.isfinite(t)):
+            raise InputError(f"`t` must lie in [0, tf] = [0, {self.final_time:.6g}]")
+        index = np.searchsorted(self.switch_times, t, side="right")
+        return t, index
+
+    def state(self, t) -> np.ndarray:
+        """Exact state ``x(t)`` (shape ``t.shape + (n,)``), by the matrix exponential."""
+        t, index = self._arc_index(t)
+        dyn = self.problem.dynamics
+        nodes, _ = dyn.propagate(self.problem.x0, self.levels, self.control.durations)
+        tau = (t - self.control.edges[index]).reshape(-1)
+        flat = index.reshape(-1)
+        augmented = dyn._augmented(self.levels[flat], tau)
+        starts = np.hstack([nodes[flat], np.ones((len(flat), 1))])
+        values = np.einsum("kab,kb->ka", expm(augmented), starts)[:, :-1]
+        return values.reshape(t.shape + (dyn.n,))
+
+    def costate(self, t) -> np.ndarray:
+        """Co-state ``λ(t) = e^{-Aᵀt} λ(0)`` (shape ``t.shape + (n,)``)."""
+        if self.certificate is None:
+            raise InputError("no co-states: the state BVP did not converge")
+        t, _ = self._arc_index(t)
+        transitions = self.problem.dynamics.costate_transition(t.reshape(-1))
+        values = transitions @ self.certificate.costate0
+        return values.reshape(t.shape + (self.problem.n,))
+
+    def switching_function(self, t) -> np.ndarray:
+        """``φ(t) = λ(t)ᵀ B``."""
+        return self.costate(t) @ self.problem.B
+
+    def hamiltonian(self, t) -> np.ndarray:
+        """``H(t) = 1 + λᵀ(A x + B u)``; identically zero on an optimal solution."""
+        x, lam, u = self.state(t), self.costate(t), self.control(t)
+        f = x @ self.problem.A.T + np.multiply.outer(u, self.problem.B)
+        return 1.0 + np.sum(lam * f, axis=-1)
+
+    # -- output ------------------------------------------------------------------------------
+    def plot(self, path: str | Path | None = None):
+        """States (the paper's Fig. 3) above the control with the switching function (Fig. 4).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from .plotting import plot_solution
+
+        return plot_solution(self, path)
+
+    def to_dict(self) -> dict:
+        """The solution in the JSON schema of DESIGN.md §3 (plus extra fields)."""
+        robust = getattr(self.problem, "robust", None) or {"parameters": [], "order": 0}
+        data = {
+            "model": self.problem.name,
+            "parameters": {k: float(v) for k, v in self.problem.parameters.items()},
+            "robust": dict(robust),
+            "levels": self.levels.tolist(),
+            "switch_times": self.switch_times.tolist(),
+            "final_time": self.final_time,
+            "converged": bool(self.converged),
+            "iterations": int(self.iterations),
+            "residual_norm": float(self.residual_norm),
+            "certificate": None if self.certificate is None else self.certificate.to_dict(),
+            "success": bool(self.success),
+            "status": int(self.status),
+            "message": self.message,
+            "jacobian": self.shooting.jacobian,
+            "residual_history": [float(v) for v in self.residual_history],
+            "init": dict(self.init),
+            "settings": dict(self.settings),
+            "bounds": {"umin": self.problem.umin, "umax": self.problem.umax},
+            "state_names": list(self.problem.state_names),
+            "x0": self.problem.x0.tolist(),
+            "xf": self.problem.xf.tolist(),
+            "solve_time": float(self.solve_time),
+        }
+        return data
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        """Serialise :meth:`to_dict`; write to ``path`` when given."""
+        text = json.dumps(self.to_dict(), indent=2) + "\n"
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    def summary(self) -> str:
+        """A short human-readable account."""
+        lines = [f"{self.problem.name}: {'SOLVED' if self.success else 'FAILED'}"]
+        lines.append(f"  {self.message}")
+        switches = ", ".join(f"{t:.7f}" for t in self.switch_times)
+        lines.append(f"  levels        {', '.join(f'{u:g}' for u in self.levels)}")
+        lines.append(f"  switch times  {switches}")
+        lines.append(f"  final time    {self.final_time:.7f}")
+        lines.append(
+            f"  Newton        {self.iterations} iterations ({self.shooting.jacobian} Jacobian),"
+            f" ‖x(tf) - xf‖ = {self.residual_norm:.1e}"
+        )
+        if self.certificate is not None:
+            c = self.certificate
+            lam = ", ".join(f"{v:.6g}" for v in c.costate0)
+            lines.append(f"  λ(0)          [{lam}]")
+            lines.append(
+                f"  certificate   {'passed' if c.passed else 'FAILED'} ({c.scope}); sign margin "
+                f"{c.sign_margin:.3g}, min switch slope {c.min_switch_slope:.3g}, "
+                f"max |H| {c.max_abs_hamiltonian:.1e}"
+            )
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return (
+            f"Solution(success={self.success}, final_time={self.final_time:.10g}, "
+            f"switch_times={self.switch_times.tolist()})"
+        )
+
+
+def _as_guess(guess) -> BangBang:
+    if isinstance(guess, BangBang):
+        return guess
+    if isinstance(guess, Mapping):
+        missing = {"levels", "switch_times", "final_time"} - set(guess)
+        if missing:
+            raise InputError(f"`guess` lacks {', '.join(sorted(missing))}")
+        return BangBang(guess["levels"], guess["switch_times"], guess["final_time"])
+    raise InputError("`guess` must be a BangBang or a mapping with levels, switch_times, final_time")
+
+
+def solve(
+    problem,
+    guess=None,
+    *,
+    jacobian: str = "exact",
+    step: float = 1.0,
+    tol: float = 1e-12,
+    max_iter: int = 100,
+    fd_step: float = 1e-7,
+) -> Solution:
+    """Compute and certify the time-optimal bang-bang control of ``problem``.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+    guess : BangBang or mapping, optional
+        Levels, switch times and final time to start from.  Without it, candidates from
+        :func:`bangbang.initial.heuristic_guesses` are tried in turn until one is certified.
+    jacobian : {"exact", "fd"}
+        See :func:`bangbang.shooting.shoot`; likewise ``step`` (ρ), ``tol``, ``max_iter`` and
+        ``fd_step`` (h).
+
+    Returns
+    -------
+    Solution
+        ``success`` is True only when the state BVP converged and the certificate passed.
+
+    Examples
+    --------
+    >>> import bangbang
+    >>> sol = bangbang.solve(bangbang.models.two_mass_spring())
+    >>> round(sol.final_time, 4), sol.success
+    (4.2179, True)
+    """
+    started = time.perf_counter()
+    settings = {"jacobian": jacobian, "step": step, "tol": tol, "max_iter": max_iter,
+                "fd_step": fd_step}
+    if guess is not None:
+        candidates, method = [_as_guess(guess)], "user"
+    else:
+        candidates, method = heuristic_guesses(problem), "heuristic"
+    best = None
+    for attempt, candidate in enumerate(candidates, start=1):
+        shooting = shoot(problem, candidate.levels, candidate.switch_times, candidate.final_time,
+                         jacobian=jacobian, step=step, tol=tol, max_iter=max_iter,
+                         fd_step=fd_step)
+        certificate = None
+        if shooting.converged:
+            certificate = certify(problem, shooting.levels, shooting.switch_times,
+                                  shooting.final_time)
+        init = {"method": method, "attempts": attempt, "candidates": len(candidates)}
+        solution = Solution(problem, shooting, certificate, init,
+                            time.perf_counter() - started, settings)
+        if solution.success:
+            return solution
+        if best is None or solution.status < best.status:
+            best = solution
+    if len(candidates) > 1:
+        best.message += f" (tried {len(candidates)} heuristic guesses; give a guess to go on)"
+    best.solve_time = time.perf_counter() - started
+    return best
