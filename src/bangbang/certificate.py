@@ -148,9 +148,9 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         reasons.append(f"arcs {off_bounds} are not at a control bound: the control is not bang-bang")
 
     # co-state BVP: λ(t) = Ψ(t) λ(0); rows φ(t_i) = Bᵀ Ψ(t_i) λ0 = 0 and H(tf) = 0
-    transitions = dyn.costate_transition(np.append(switch_times, final_time))
+    transitions = dyn.costate_transition(edges)  # Ψ at 0, every switch and tf, in one call
     rows = np.empty((len(switch_times) + 1, problem.n))
-    rows[:-1] = np.einsum("a,kab->kb", B, transitions[:-1])
+    rows[:-1] = B @ transitions[1:-1]
     f_final = dyn.rhs(nodes[-1], levels[-1])
     rows[-1] = f_final @ transitions[-1]
     rhs = np.zeros(len(rows))
@@ -173,12 +173,12 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
 
     # the grid: states and co-states on count + 1 points per arc
     count = _samples_per_arc(A, durations)
-    costate_nodes = np.einsum("kab,b->ka", dyn.costate_transition(edges[:-1]), costate0)
+    costate_nodes = transitions[:-1] @ costate0
     costates = dyn.sample_costates(costate_nodes, durations, count)
     states = dyn.sample_arcs(nodes, levels, durations, count)
     phi = costates @ B  # (arcs, count + 1)
-    drift = np.einsum("kja,ab->kjb", states, A.T) + levels[:, None, None] * B
-    work = np.einsum("kja,kja->kj", costates, drift)
+    drift = states @ A.T + levels[:, None, None] * B
+    work = np.sum(costates * drift, axis=-1)
     hamiltonian = 1.0 + work
     scale = float(np.max(np.abs(phi)))
     if not scale > 0:
@@ -254,11 +254,13 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
 
 def _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, scale):
     """Minimise ``s·φ`` near small interior local minima of the grid values."""
-    from scipy.optimize import minimize_scalar
-
     found = []
     left, mid, right = interior[:, :-2], interior[:, 1:-1], interior[:, 2:]
     candidates = np.argwhere((mid <= left) & (mid <= right) & (mid < 1e-2))
+    if len(candidates) == 0:
+        return found
+    from scipy.optimize import minimize_scalar  # only when needed: it is slow to import
+
     for k, j in candidates[:50]:
         start = edges[k]
         t_lo, t_hi = times[k, j + 1], times[k, j + 3]

@@ -35,7 +35,7 @@ def sample_powers(step_matrices: np.ndarray, start_vectors: np.ndarray, count: i
     power = step_matrices
     while samples.shape[1] < count + 1:
         # samples holds E^0 v … E^(s-1) v; E^s (E^j v) extends it to 2s samples
-        advanced = np.einsum("kab,kjb->kja", power, samples)
+        advanced = samples @ power.transpose(0, 2, 1)
         samples = np.concatenate([samples, advanced], axis=1)
         power = power @ power
     return samples[:, : count + 1, :]

@@ -8,14 +8,21 @@ bang-bang time, spread evenly over the arcs.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import null_space
+from scipy.linalg import expm
 
 from .control import BangBang
 
 __all__ = ["heuristic_guesses", "rigid_body_time"]
 
-#: Tried in this order around the rigid-body time: flexible modes make the optimum longer.
-_TIME_FACTORS = (1.0, 1.5, 2.0, 3.0)
+
+def _left_null_space(M: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (columns) of ``{w : wᵀM = 0}``."""
+    _, sigma, vt = np.linalg.svd(M.T)
+    rank = int(np.sum(sigma > 1e-10 * max(1.0, sigma[0] if sigma.size else 0.0)))
+    return vt[rank:].T
+
+#: Time scales tried around the rigid-body time: flexible modes make the optimum longer.
+_TIME_FACTORS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
 
 
 def rigid_body_time(problem):
@@ -33,10 +40,10 @@ def rigid_body_time(problem):
         target; None when the system has no rigid mode or the move does not involve it.
     """
     A, B = problem.A, problem.B
-    left2 = null_space((A @ A).T)
+    left2 = _left_null_space(A @ A)
     if left2.size == 0:
         return None
-    left1 = null_space(A.T)
+    left1 = _left_null_space(A)
     best = None
     for w in left2.T:
         if left1.size:
@@ -84,8 +91,9 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
     -------
     list of BangBang
         Alternating levels with switch times spread evenly over ``[0, T]``, for ``T`` the
-        rigid-body time times 1, 1.5, 2 and 3 (for a system without a rigid mode, multiples of
-        its slowest time constant, with both starting signs).
+        rigid-body time times 1 … 3 (for a system without a rigid mode, multiples of its
+        slowest time constant, with both starting signs), ordered by their boundary residual
+        ``‖x(T) - xf‖``.
     """
     n = problem.n
     switches = n - 1 if switches is None else int(switches)
@@ -105,4 +113,21 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
         for sign in signs:
             levels = _alternating(sign, switches + 1, problem.umax, problem.umin)
             guesses.append(BangBang(levels, times, final_time))
-    return guesses
+    return [guesses[k] for k in np.argsort(_even_residuals(problem, guesses), kind="stable")]
+
+
+def _even_residuals(problem, guesses) -> np.ndarray:
+    """``‖x(tf) - xf‖`` of evenly spaced guesses: one arc map per guess serves all its arcs."""
+    n = problem.n
+    generator = np.zeros((n + 1, n + 1))
+    generator[:n, :n] = problem.A
+    generator[:n, n] = problem.B
+    steps = np.array([g.durations[0] for g in guesses])
+    maps = expm(generator[None, :, :] * steps[:, None, None])  # [[Φ(Δ), Γ(Δ)], [0, 1]]
+    residuals = np.empty(len(guesses))
+    for k, guess in enumerate(guesses):
+        x = problem.x0
+        for level in guess.levels:
+            x = maps[k, :n, :n] @ x + maps[k, :n, n] * level
+        residuals[k] = np.linalg.norm(x - problem.xf)
+    return residuals

@@ -23,6 +23,7 @@ _SINGULAR_RCOND = 1e-13
 #: An arc shorter than this fraction of tf has vanished: two switches are merging.
 _VANISHED_ARC = 1e-12
 _MAX_HALVINGS = 40
+_POLISH_STEPS = 2
 
 CONVERGED, MAX_ITERATIONS, SINGULAR, NO_DECREASE, ARC_VANISHED = range(5)
 
@@ -183,6 +184,19 @@ def shoot(
 
     for iteration in range(int(max_iter) + 1):
         if norm <= tol:
+            # polish: up to two chord steps with the last Jacobian, kept only if they help,
+            # take the residual from `tol` down to the rounding floor at almost no cost
+            for _ in range(_POLISH_STEPS):
+                trial = z - np.linalg.lstsq(J, F, rcond=None)[0]
+                if np.any(np.diff(np.concatenate([[0.0], trial])) <= 0):
+                    break
+                F_trial, _, used = _evaluate(problem, levels, trial, None, fd_step)
+                evaluations += used
+                norm_trial = float(np.linalg.norm(F_trial))
+                if not norm_trial < norm:
+                    break
+                z, F, norm = trial, F_trial, norm_trial
+            history.append(norm)
             return result(
                 CONVERGED, f"converged: ‖x(tf) - xf‖ = {norm:.1e} <= tol = {tol:.0e}", iteration
             )
