@@ -1,0 +1,192 @@
+"""Command-line front end: ``bangbang solve …``.  ``main(argv)`` returns the exit code.
+
+Exit codes: 0 solved and certified; 1 not converged or not certified; 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import InputError
+
+__all__ = ["main", "run"]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump, no sys.exit from inside argparse
+        raise _UsageError(message)
+
+
+def _parse_param(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep or not name or not name.isidentifier():
+        raise InputError(f"`--param {text}` must look like NAME=VALUE, e.g. --param k=1.2")
+    try:
+        number = float(value)
+    except ValueError:
+        raise InputError(f"`--param {text}`: {value!r} is not a number") from None
+    return name, number
+
+
+def _parse_numbers(text: str, option: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"`{option}` must be comma-separated numbers, got {text!r}") from None
+
+
+def _load_target(target: str):
+    """A built-in model name or a TOML file: returns (model, file guess or None)."""
+    from . import models
+
+    path = Path(target)
+    if path.suffix.lower() == ".toml" or path.is_file():
+        from .io import load_problem_file
+
+        loaded = load_problem_file(path)
+        return loaded.model, loaded.guess
+    return models.get(target), None
+
+
+def _guess(problem, file_guess, args):
+    """Merge the file's [guess] with --levels/--switch-times/--final-time."""
+    guess = dict(file_guess or {})
+    if args.levels is not None:
+        guess["levels"] = _parse_numbers(args.levels, "--levels")
+    if args.switch_times is not None:
+        guess["switch_times"] = _parse_numbers(args.switch_times, "--switch-times")
+    if args.final_time is not None:
+        guess["final_time"] = args.final_time
+    if not guess:
+        return None
+    if "levels" not in guess:
+        raise InputError("a guess needs `levels` (e.g. --levels=1,-1,1,-1)")
+    if "switch_times" not in guess or "final_time" not in guess:
+        from .initial import heuristic_guesses
+
+        spread = heuristic_guesses(problem, switches=len(guess["levels"]) - 1)[0]
+        guess.setdefault("switch_times", spread.switch_times.tolist())
+        guess.setdefault("final_time", spread.final_time)
+    from .control import BangBang
+
+    return BangBang(guess["levels"], guess["switch_times"], guess["final_time"])
+
+
+def _solve(args) -> int:
+    from .solution import solve
+
+    overrides = dict(_parse_param(p) for p in args.param)
+    model, file_guess = _load_target(args.model)
+    problem = model.problem(overrides)
+    guess = _guess(problem, file_guess, args)
+    if args.json not in (None, "-"):
+        _check_writable(args.json, "--json")
+    if args.plot is not None:
+        _check_writable(args.plot, "--plot")
+    solution = solve(problem, guess, jacobian=args.jacobian, step=args.step, tol=args.tol,
+                     max_iter=args.max_iter, fd_step=args.fd_step)
+    if args.json == "-":
+        sys.stdout.write(solution.to_json())
+    else:
+        print(solution.summary())
+    if args.json not in (None, "-"):
+        from .io import write_atomic
+
+        write_atomic(args.json, solution.to_json())
+    if args.plot is not None:
+        solution.plot(args.plot)
+    return EXIT_OK if solution.success else EXIT_FAILED
+
+
+def _check_writable(path: str, option: str) -> None:
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise InputError(f"`{option} {path}`: folder `{folder}` does not exist")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="bangbang",
+        description="Exact time-optimal bang-bang controls, certified by Pontryagin's principle.",
+    )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"bangbang {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    solve = commands.add_parser(
+        "solve", help="compute and certify a time-optimal control",
+        description="Compute and certify the time-optimal control of a built-in model or a "
+        "TOML problem file. Exit 0 solved and certified, 1 not, 2 bad input.",
+    )
+    solve.add_argument("model", metavar="MODEL_OR_FILE",
+                       help="built-in model (two-mass-spring) or a .toml problem file")
+    solve.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                       help="override a parameter (repeatable; a later one wins)")
+    solve.add_argument("--jacobian", choices=("exact", "fd"), default="exact",
+                       help="closed-form Jacobian (default) or finite differences (Eq. 16)")
+    solve.add_argument("--step", type=_positive_float, default=1.0, metavar="RHO",
+                       help="Newton step size ρ in (0, 1] (default 1)")
+    solve.add_argument("--tol", type=_positive_float, default=1e-12,
+                       help="stop when ‖x(tf) - xf‖ <= TOL (default 1e-12)")
+    solve.add_argument("--max-iter", type=int, default=100, metavar="N",
+                       help="Newton iteration limit (default 100)")
+    solve.add_argument("--fd-step", type=_positive_float, default=1e-7, metavar="H",
+                       help="finite-difference step h (default 1e-7)")
+    solve.add_argument("--levels", metavar="U1,U2,...",
+                       help="guess: arc levels, e.g. --levels=1,-1,1,-1")
+    solve.add_argument("--switch-times", metavar="T1,T2,...", help="guess: switch times")
+    solve.add_argument("--final-time", type=_positive_float, metavar="TF",
+                       help="guess: final time")
+    solve.add_argument("--json", metavar="PATH|-", help="write the solution JSON ('-': stdout)")
+    solve.add_argument("--plot", metavar="PATH", help="save the states/control figure (PNG)")
+    solve.set_defaults(handler=_solve)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit code (never calls ``sys.exit``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+    """
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_BAD_INPUT
+        if args.step > 1:
+            raise InputError(f"`--step` (ρ) must be in (0, 1], got {args.step}")
+        return args.handler(args)
+    except SystemExit as exc:  # --help and --version
+        return int(exc.code or 0)
+    except (_UsageError, InputError) as exc:
+        message = " ".join(str(exc).split())
+        print(f"bangbang: error: {message}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

@@ -1,0 +1,171 @@
+"""TOML problem files in, JSON solutions out (DESIGN.md §3)."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import InputError
+from .model import LinearModel
+
+__all__ = ["ProblemFile", "load_problem_file", "write_atomic"]
+
+_TOP_LEVEL = {"name", "dynamics", "parameters", "boundary", "control", "guess", "robust"}
+_SECTIONS = {
+    "dynamics": {"A", "B", "states", "control", "rhs"},
+    "boundary": {"x0", "xf"},
+    "control": {"max", "min"},
+    "guess": {"levels", "switch_times", "final_time"},
+    "robust": {"parameters", "order"},
+}
+
+
+@dataclass
+class ProblemFile:
+    """A parsed problem file.
+
+    Attributes
+    ----------
+    model : LinearModel
+        The parametrised model; ``model.problem(overrides)`` gives the numeric problem.
+    guess : dict or None
+        ``levels``, ``switch_times``, ``final_time`` from ``[guess]`` (any may be absent).
+    robust : dict or None
+        ``parameters`` and ``order`` from ``[robust]``.
+    path : Path
+    """
+
+    model: LinearModel
+    guess: dict | None
+    robust: dict | None
+    path: Path
+
+
+def _table(data: dict, key: str, path: Path, required: bool = True) -> dict | None:
+    if key not in data:
+        if required:
+            raise InputError(f"{path.name}: missing table `[{key}]`")
+        return None
+    table = data[key]
+    if not isinstance(table, dict):
+        raise InputError(f"{path.name}: `{key}` must be a table `[{key}]`")
+    unknown = set(table) - _SECTIONS.get(key, set(table))
+    if unknown:
+        allowed = ", ".join(sorted(_SECTIONS[key]))
+        raise InputError(
+            f"{path.name}: unknown key(s) {', '.join(sorted(unknown))} in `[{key}]` "
+            f"(allowed: {allowed})"
+        )
+    return table
+
+
+def _numbers(values, where: str) -> list[float]:
+    if not isinstance(values, list) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in values
+    ):
+        raise InputError(f"`{where}` must be a list of numbers")
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"`{where}` must be finite")
+    return [float(v) for v in values]
+
+
+def load_problem_file(path: str | Path) -> ProblemFile:
+    """Read a TOML problem file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    ProblemFile
+
+    Raises
+    ------
+    InputError
+        For a missing or unreadable file, malformed TOML, unknown keys, wrong shapes, or
+        expressions outside the safe grammar of :mod:`bangbang.expressions`.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"problem file `{path}` not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read problem file `{path}`: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path.name}: malformed TOML: {exc}") from None
+    unknown = set(data) - _TOP_LEVEL
+    if unknown:
+        raise InputError(
+            f"{path.name}: unknown key(s) {', '.join(sorted(unknown))} "
+            f"(allowed: {', '.join(sorted(_TOP_LEVEL))})"
+        )
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise InputError(f"{path.name}: `name` must be a string")
+    dynamics = _table(data, "dynamics", path)
+    parameters = data.get("parameters", {})
+    if not isinstance(parameters, dict):
+        raise InputError(f"{path.name}: `parameters` must be a table `[parameters]`")
+    boundary = _table(data, "boundary", path)
+    control = _table(data, "control", path, required=False) or {}
+    if "rhs" in dynamics or "states" in dynamics:
+        raise InputError(
+            f"{path.name}: nonlinear models (`states`, `rhs`) are not supported yet; "
+            "give the linear matrices `A` and `B`"
+        )
+    for key in ("A", "B"):
+        if key not in dynamics:
+            raise InputError(f"{path.name}: `[dynamics]` needs `{key}`")
+    for key in ("x0", "xf"):
+        if key not in boundary:
+            raise InputError(f"{path.name}: `[boundary]` needs `{key}`")
+    try:
+        model = LinearModel(
+            name,
+            A=dynamics["A"],
+            B=dynamics["B"],
+            parameters=parameters,
+            x0=boundary["x0"],
+            xf=boundary["xf"],
+            umax=control.get("max", 1.0),
+            umin=control.get("min"),
+        )
+    except InputError as exc:
+        raise InputError(f"{path.name}: {exc}") from None
+
+    guess = _table(data, "guess", path, required=False)
+    if guess is not None:
+        guess = dict(guess)
+        for key in ("levels", "switch_times"):
+            if key in guess:
+                guess[key] = _numbers(guess[key], f"guess.{key}")
+        if "final_time" in guess:
+            guess["final_time"] = _numbers([guess["final_time"]], "guess.final_time")[0]
+    robust = _table(data, "robust", path, required=False)
+    return ProblemFile(model=model, guess=guess, robust=robust, path=path)
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file, so no half-written file is left."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(f"cannot write `{path}`: folder `{directory}` does not exist")
+    mode = "wb" if isinstance(data, bytes) else "w"
+    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, mode) as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
