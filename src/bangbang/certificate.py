@@ -145,7 +145,9 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         k + 1 for k, u in enumerate(levels) if not (u == problem.umax or u == problem.umin)
     ]
     if off_bounds:
-        reasons.append(f"arcs {off_bounds} are not at a control bound: the control is not bang-bang")
+        reasons.append(
+            f"arcs {off_bounds} are not at a control bound: the control is not bang-bang"
+        )
 
     # co-state BVP: λ(t) = Ψ(t) λ(0); rows φ(t_i) = Bᵀ Ψ(t_i) λ0 = 0 and H(tf) = 0
     transitions = dyn.costate_transition(edges)  # Ψ at 0, every switch and tf, in one call

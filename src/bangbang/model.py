@@ -78,7 +78,9 @@ class LinearModel:
                 raise InputError(f"`A[{i}]` must be a list of {n} entries")
             if len(row) != n:
                 raise InputError(f"`A` must be square: row {i} has {len(row)} entries, not {n}")
-            rows.append([parse_expression(e, names, where=f"A[{i}][{j}]") for j, e in enumerate(row)])
+            rows.append(
+                [parse_expression(e, names, where=f"A[{i}][{j}]") for j, e in enumerate(row)]
+            )
         self.A = rows
         self.B = _parse_vector(B, names, "B")
         self.x0 = _parse_vector(x0, names, "x0")

@@ -218,7 +218,8 @@ def shoot(
         shrinking = arc_change < 0
         alpha = step
         if np.any(shrinking):
-            alpha = min(alpha, float(np.min(-_MAX_SHRINK * arcs[shrinking] / arc_change[shrinking])))
+            limits = -_MAX_SHRINK * arcs[shrinking] / arc_change[shrinking]
+            alpha = min(alpha, float(np.min(limits)))
         for _ in range(_MAX_HALVINGS):
             trial = z + alpha * delta
             # the exact Jacobian comes almost free with the residual; keep it for the next step

@@ -132,7 +132,7 @@ class Solution:
         augmented = dyn._augmented(self.levels[flat], tau)
         starts = np.hstack([nodes[flat], np.ones((len(flat), 1))])
         values = np.einsum("kab,kb->ka", expm(augmented), starts)[:, :-1]
-        return values.reshape(t.shape + (dyn.n,))
+        return values.reshape((*t.shape, dyn.n))
 
     def costate(self, t) -> np.ndarray:
         """Co-state ``λ(t) = e^{-Aᵀt} λ(0)`` (shape ``t.shape + (n,)``)."""
@@ -141,7 +141,7 @@ class Solution:
         t, _ = self._arc_index(t)
         transitions = self.problem.dynamics.costate_transition(t.reshape(-1))
         values = transitions @ self.certificate.costate0
-        return values.reshape(t.shape + (self.problem.n,))
+        return values.reshape((*t.shape, self.problem.n))
 
     def switching_function(self, t) -> np.ndarray:
         """``φ(t) = λ(t)ᵀ B``."""
@@ -239,7 +239,9 @@ def _as_guess(guess) -> BangBang:
         if missing:
             raise InputError(f"`guess` lacks {', '.join(sorted(missing))}")
         return BangBang(guess["levels"], guess["switch_times"], guess["final_time"])
-    raise InputError("`guess` must be a BangBang or a mapping with levels, switch_times, final_time")
+    raise InputError(
+        "`guess` must be a BangBang or a mapping with levels, switch_times, final_time"
+    )
 
 
 def solve(

@@ -8,8 +8,8 @@
 from __future__ import annotations
 
 from ..errors import InputError
-from .two_mass_spring import two_mass_spring
 from .two_mass_spring import model as _two_mass_spring_model
+from .two_mass_spring import two_mass_spring
 
 __all__ = ["get", "names", "two_mass_spring"]
 

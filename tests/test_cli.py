@@ -1,0 +1,159 @@
+"""The command line: exit codes, output, files, and one-line errors for bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bangbang.cli import main
+
+EXAMPLE = Path(__file__).parents[1] / "examples" / "two_masses.toml"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_solve_benchmark_summary(capsys):
+    code, out, err = run(capsys, "solve", "two-mass-spring")
+    assert code == 0 and not err
+    assert "1.0026784, 2.1089333, 3.2151881" in out and "4.2178665" in out
+    assert "λ(0)" in out and "passed (global)" in out
+
+
+def test_json_to_stdout_follows_the_schema(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--json", "-")
+    data = json.loads(out)  # stdout holds the JSON and nothing else
+    assert code == 0
+    for key in ("model", "parameters", "robust", "levels", "switch_times", "final_time",
+                "converged", "iterations", "residual_norm", "certificate"):
+        assert key in data
+    assert data["model"] == "two-mass-spring"
+    assert data["parameters"] == {"m1": 1.0, "m2": 1.0, "k": 1.0, "c": 0.0, "d": 1.0,
+                                  "umax": 1.0}
+    assert data["robust"] == {"parameters": [], "order": 0}
+    assert np.round(data["switch_times"], 4).tolist() == [1.0027, 2.1089, 3.2152]
+    assert data["residual_norm"] <= 1e-10
+    assert data["certificate"]["passed"] is True and data["certificate"]["scope"] == "global"
+
+
+def test_json_and_plot_files(capsys, tmp_path):
+    code, _, _ = run(capsys, "solve", "two-mass-spring", "--param", "k=1.2",
+                     "--param=m2=0.8", "--json", str(tmp_path / "s.json"),
+                     "--plot", str(tmp_path / "s.png"))
+    assert code == 0
+    data = json.loads((tmp_path / "s.json").read_text())
+    assert data["parameters"]["k"] == 1.2 and data["parameters"]["m2"] == 0.8
+    assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_later_param_wins(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--param", "d=5", "--param", "d=2",
+                       "--json", "-")
+    assert code == 0 and json.loads(out)["parameters"]["d"] == 2.0
+
+
+def test_fd_jacobian_and_step(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--jacobian", "fd", "--step", "0.5",
+                       "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and data["jacobian"] == "fd" and data["settings"]["step"] == 0.5
+
+
+def test_problem_file_gives_the_builtin_answer(capsys):
+    _, out_file, _ = run(capsys, "solve", str(EXAMPLE), "--json", "-")
+    _, out_model, _ = run(capsys, "solve", "two-mass-spring", "--json", "-")
+    a, b = json.loads(out_file), json.loads(out_model)
+    assert a["model"] == "two masses" and a["init"]["method"] == "user"
+    np.testing.assert_allclose(a["switch_times"], b["switch_times"], atol=1e-12)
+
+
+def test_wrong_structure_exits_1_with_a_reason(capsys):
+    code, out, _err = run(capsys, "solve", "two-mass-spring", "--levels=-1,1,-1,1")
+    assert code == 1
+    assert "FAILED" in out and ("structure" in out or "certified" in out)
+
+
+def test_not_converged_exits_1(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--max-iter", "1", "--json", "-")
+    data = json.loads(out)
+    assert code == 1 and data["success"] is False and data["converged"] is False
+
+
+def _write(tmp_path, text, name="p.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+GOOD = EXAMPLE.read_text()
+
+BAD_INPUT = [
+    (["solve", "three-mass"], "unknown model `three-mass`"),
+    (["solve", "two-mass-spring", "--param", "q=1"], "unknown parameter `q`"),
+    (["solve", "two-mass-spring", "--param", "k"], "NAME=VALUE"),
+    (["solve", "two-mass-spring", "--param", "k=abc"], "not a number"),
+    (["solve", "two-mass-spring", "--param", "=1"], "NAME=VALUE"),
+    (["solve", "two-mass-spring", "--param", "k=0"], "`k` must be positive"),
+    (["solve", "two-mass-spring", "--param", "d=0"], "equals `x0`"),
+    (["solve", "two-mass-spring", "--param", "k=nan"], "must be finite"),
+    (["solve", "two-mass-spring", "--jacobian", "magic"], "invalid choice"),
+    (["solve", "two-mass-spring", "--step", "2"], "`--step`"),
+    (["solve", "two-mass-spring", "--tol", "-1"], "--tol"),
+    (["solve", "two-mass-spring", "--levels=1,x"], "comma-separated numbers"),
+    (["solve", "missing.toml"], "not found"),
+    (["solve", "two-mass-spring", "--json", "/no/such/dir/s.json"], "does not exist"),
+    (["solve"], "required"),
+    (["frobnicate"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize(("argv", "match"), BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, match):
+    code, _out, err = run(capsys, *argv)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("bangbang: error:") and match in err
+    assert "Traceback" not in err
+
+
+BAD_FILES = [
+    ("name = [unclosed", "malformed TOML"),
+    (GOOD.replace('"-k/m1"', '"-k/mass"'), "unknown name `mass`"),
+    (GOOD.replace('"-k/m1"', "\"__import__('os').system('x')\""), "only the functions"),
+    (GOOD.replace('"-k/m1"', '"k.real"'), "attribute access"),
+    (GOOD.replace("[boundary]", "[boundry]"), "unknown key(s) boundry"),
+    (GOOD.replace("max = 1.0", "max = 1.0\nmn = -1"), "unknown key(s) mn"),
+    (GOOD.replace('B = [0, 0, "1/m1", 0]', "B = [0, 0, 1]"), "`B` must have 4 entries"),
+    (GOOD.replace("x0 = [0, 0, 0, 0]", "x0 = [0, 0]"), "`x0` must have 4 entries"),
+    (GOOD.replace("max = 1.0", "max = 1.0\nmin = 2.0"), "`umin` must be smaller"),
+    (GOOD.replace("m1 = 1.0", 'm1 = "heavy"'), "must be a number"),
+    (GOOD.replace("levels = [1, -1, 1, -1]", 'levels = ["up"]'), "guess.levels"),
+]
+
+
+@pytest.mark.parametrize(("text", "match"), BAD_FILES, ids=[m for _, m in BAD_FILES])
+def test_bad_problem_files(capsys, tmp_path, text, match):
+    code, _, err = run(capsys, "solve", _write(tmp_path, text), "--json",
+                       str(tmp_path / "out.json"))
+    assert code == 2 and match in err and err.count("\n") == 1
+    assert not (tmp_path / "out.json").exists()  # nothing written half-way
+
+
+def test_injection_in_a_file_executes_nothing(capsys, tmp_path):
+    marker = tmp_path / "pwned"
+    text = GOOD.replace('"-k/m1"', f"\"__import__('pathlib').Path('{marker}').touch()\"")
+    code, _, _ = run(capsys, "solve", _write(tmp_path, text))
+    assert code == 2 and not marker.exists()
+
+
+def test_console_script_end_to_end():
+    """The installed entry point, as a user types it."""
+    result = subprocess.run([sys.executable, "-m", "bangbang", "solve", "two-mass-spring",
+                             "--json", "-"], capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["certificate"]["passed"] is True

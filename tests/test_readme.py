@@ -1,0 +1,42 @@
+"""The README's promises: its set-up commands are what CI runs, its example output is real."""
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _commands():
+    return re.findall(r"```bash\n(.+?)\n```", README)
+
+
+def test_two_setup_commands():
+    commands = _commands()
+    assert len(commands) == 2
+    assert "bangbang" in commands[0] and "pytest" in commands[1]
+
+
+def test_ci_runs_the_readme_test_command():
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert _commands()[1] in ci
+
+
+def test_readme_example_output_is_current(capsys):
+    from bangbang.cli import main
+
+    main(["solve", "two-mass-spring"])
+    out = capsys.readouterr().out
+    block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", README, re.S).group(1)
+    assert block.strip() == out.strip()
+
+
+@pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff is in the [test] extra")
+def test_ruff_clean():
+    result = subprocess.run(["ruff", "check", "src", "tests", "benchmarks"], cwd=ROOT,
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stdout
