@@ -40,3 +40,13 @@ def test_ruff_clean():
     result = subprocess.run(["ruff", "check", "src", "tests", "benchmarks"], cwd=ROOT,
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stdout
+
+
+def test_method_doc_example_output_is_current(capsys):
+    from bangbang.cli import main
+
+    main(["solve", "two-mass-spring"])
+    out = capsys.readouterr().out
+    doc = (ROOT / "docs" / "method.md").read_text()
+    block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", doc, re.S).group(1)
+    assert block.strip() == out.strip()

@@ -182,3 +182,10 @@ def test_python_control_statespace():
     two_inputs = control.ss([[0, 1], [0, 0]], [[0, 0], [1, 1]], [[1, 0]], [[0, 0]])
     with pytest.raises(bangbang.InputError, match="single input"):
         bangbang.TimeOptimalProblem(two_inputs, x0=[0, 0], xf=[1, 0])
+
+
+def test_history_is_strictly_decreasing_and_ends_at_the_reported_residual():
+    sol = bangbang.solve(bangbang.models.two_mass_spring())
+    history = sol.residual_history
+    assert np.all(np.diff(history) < 0)
+    assert history[-1] == sol.residual_norm

@@ -196,7 +196,7 @@ def shoot(
                 if not norm_trial < norm:
                     break
                 z, F, norm = trial, F_trial, norm_trial
-            history.append(norm)
+                history.append(norm)
             return result(
                 CONVERGED, f"converged: ‖x(tf) - xf‖ = {norm:.1e} <= tol = {tol:.0e}", iteration
             )
