@@ -137,6 +137,51 @@ class LinearModel:
         B = np.array([e.evaluate(values) for e in self.B])
         return A, B
 
+    def depends_on(self, name: str) -> bool:
+        """True when ``A`` or ``B`` uses parameter ``name``."""
+        return any(name in e.names for row in self.A for e in row) or any(
+            name in e.names for e in self.B
+        )
+
+    def derivatives(self, values: Mapping[str, float], names: Sequence[str], order: int):
+        """Exact partial derivatives of ``A``, ``B``, ``x0``, ``xf`` with respect to ``names``.
+
+        Differentiation is symbolic (sympy, on the validated expression trees); the result is
+        evaluated at ``values``.
+
+        Parameters
+        ----------
+        values : mapping
+            Parameter values.
+        names : sequence of str
+            The parameters to differentiate by.
+        order : int
+            Highest total order.
+
+        Returns
+        -------
+        dict
+            Maps each multi-index ``α`` (a tuple of counts per name, ``|α| <= order``) to
+            ``(D^α A, D^α B, D^α x0, D^α xf)`` as numpy arrays.
+        """
+        key = (tuple(names), int(order))
+        cache = self.__dict__.setdefault("_derivative_cache", {})
+        if key not in cache:
+            cache[key] = _derivative_functions(self, tuple(names), int(order))
+        indices, function = cache[key]
+        arguments = [values[name] for name in self.defaults]
+        blocks = function(*arguments)
+        n = self.n
+        result = {}
+        for alpha, block in zip(indices, blocks, strict=True):
+            flat = np.array(block, dtype=float).reshape(-1)
+            A = flat[: n * n].reshape(n, n)
+            B = flat[n * n : n * n + n]
+            x0 = flat[n * n + n : n * n + 2 * n]
+            xf = flat[n * n + 2 * n :]
+            result[alpha] = (A, B, x0, xf)
+        return result
+
     def problem(self, overrides: Mapping[str, float] | None = None, **kwargs) -> TimeOptimalProblem:
         """The numeric problem at the default parameters updated by ``overrides``.
 
@@ -171,3 +216,40 @@ def _check_value(key: str, value) -> float:
     if not math.isfinite(number):
         raise InputError(f"parameter `{key}` must be finite, got {value!r}")
     return number
+
+
+def multi_indices(count: int, order: int) -> list[tuple[int, ...]]:
+    """All multi-indices of ``count`` entries with total order ``<= order``, by order."""
+    from itertools import combinations_with_replacement
+
+    indices = []
+    for total in range(order + 1):
+        for combo in combinations_with_replacement(range(count), total):
+            alpha = [0] * count
+            for i in combo:
+                alpha[i] += 1
+            indices.append(tuple(alpha))
+    return indices
+
+
+def _derivative_functions(model: LinearModel, names: tuple[str, ...], order: int):
+    import sympy
+
+    symbols = {name: sympy.Symbol(name) for name in model.defaults}
+    entries = [e.to_sympy(symbols) for row in model.A for e in row]
+    entries += [e.to_sympy(symbols) for e in model.B]
+    entries += [e.to_sympy(symbols) for e in model.x0]
+    entries += [e.to_sympy(symbols) for e in model.xf]
+    indices = multi_indices(len(names), order)
+    blocks = []
+    for alpha in indices:
+        derivative = []
+        for entry in entries:
+            for name, count in zip(names, alpha, strict=True):
+                if count:
+                    entry = sympy.diff(entry, symbols[name], count)
+            derivative.append(entry)
+        blocks.append(derivative)
+    # lambdify compiles sympy trees we built ourselves from validated expressions (no user text)
+    function = sympy.lambdify(list(symbols.values()), blocks, modules="numpy", cse=True)
+    return indices, function

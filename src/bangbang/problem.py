@@ -152,6 +152,26 @@ class TimeOptimalProblem:
         self.parameters = dict(parameters or {})
         self.model = model
         self.controllability_margin = margin
+        #: What was robustified (set by :func:`bangbang.robustify`).
+        self.robust: dict | None = None
+        # outputs y = C x + offset: the physical states of a reduced (e.g. robust) problem
+        self.output_matrix = np.eye(n)
+        self.output_offset = np.zeros(n)
+        self.output_names = list(self.state_names)
+        self.physical_outputs = n
+
+    def set_outputs(self, matrix, offset, names: Sequence[str], physical: int) -> None:
+        """Declare outputs ``y = C x + offset`` (``physical``: how many lead names are states).
+
+        Used by reduced problems whose own state is an abstract coordinate.
+        """
+        matrix = np.asarray(matrix, dtype=float)
+        if matrix.shape[1] != self.n or len(names) != matrix.shape[0]:
+            raise InputError("output map does not match the state dimension")
+        self.output_matrix = matrix
+        self.output_offset = np.asarray(offset, dtype=float)
+        self.output_names = list(names)
+        self.physical_outputs = int(physical)
 
     @property
     def A(self) -> np.ndarray:

@@ -244,10 +244,30 @@ def _as_guess(guess) -> BangBang:
     )
 
 
+INIT_METHODS = ("auto", "heuristic", "lp")
+#: Newton budget of the quick first heuristic try under ``init="auto"``: a good guess
+#: converges in a handful of iterations, a poor one is better replaced by the LP.
+_QUICK_ITERATIONS = 25
+
+
+def _attempt(problem, candidate, settings, max_iter=None):
+    options = dict(settings)
+    if max_iter is not None:
+        options["max_iter"] = min(options["max_iter"], max_iter)
+    shooting = shoot(problem, candidate.levels, candidate.switch_times, candidate.final_time,
+                     **options)
+    certificate = None
+    if shooting.converged:
+        certificate = certify(problem, shooting.levels, shooting.switch_times,
+                              shooting.final_time)
+    return shooting, certificate
+
+
 def solve(
     problem,
     guess=None,
     *,
+    init: str = "auto",
     jacobian: str = "exact",
     step: float = 1.0,
     tol: float = 1e-12,
@@ -260,8 +280,13 @@ def solve(
     ----------
     problem : TimeOptimalProblem
     guess : BangBang or mapping, optional
-        Levels, switch times and final time to start from.  Without it, candidates from
-        :func:`bangbang.initial.heuristic_guesses` are tried in turn until one is certified.
+        Levels, switch times and final time to start from (then ``init`` is not used).
+    init : {"auto", "heuristic", "lp"}
+        Where the structure and the first switch times come from without a guess:
+        ``"heuristic"`` tries evenly spaced switches around the rigid-body time
+        (:func:`bangbang.initial.heuristic_guesses`); ``"lp"`` reads them off a linear program
+        on a fine grid (:func:`bangbang.initial.lp_guess`); ``"auto"`` tries the best
+        heuristic guess briefly, then the LP, then the other heuristic guesses.
     jacobian : {"exact", "fd"}
         See :func:`bangbang.shooting.shoot`; likewise ``step`` (ρ), ``tol``, ``max_iter`` and
         ``fd_step`` (h).
@@ -269,7 +294,8 @@ def solve(
     Returns
     -------
     Solution
-        ``success`` is True only when the state BVP converged and the certificate passed.
+        ``success`` is True only when the state BVP converged and the certificate passed;
+        ``init`` says how the guess was found.
 
     Examples
     --------
@@ -278,30 +304,52 @@ def solve(
     >>> round(sol.final_time, 4), sol.success
     (4.2179, True)
     """
+    from .errors import SolveError
+    from .initial import lp_guess
+
+    if init not in INIT_METHODS:
+        raise InputError(f"`init` must be one of {', '.join(INIT_METHODS)}, got {init!r}")
     started = time.perf_counter()
     settings = {"jacobian": jacobian, "step": step, "tol": tol, "max_iter": max_iter,
                 "fd_step": fd_step}
+    # plan: (label, candidate or a function making one, iteration cap)
     if guess is not None:
-        candidates, method = [_as_guess(guess)], "user"
+        plan = [("user", _as_guess(guess), None)]
     else:
-        candidates, method = heuristic_guesses(problem), "heuristic"
+        heuristic = heuristic_guesses(problem)
+        lp = ("lp", lambda: lp_guess(problem), None)
+        if init == "heuristic":
+            plan = [("heuristic", g, None) for g in heuristic]
+        elif init == "lp":
+            plan = [lp]
+        else:
+            plan = [("heuristic", heuristic[0], _QUICK_ITERATIONS), lp]
+            plan += [("heuristic", g, None) for g in heuristic[1:]]
     best = None
-    for attempt, candidate in enumerate(candidates, start=1):
-        shooting = shoot(problem, candidate.levels, candidate.switch_times, candidate.final_time,
-                         jacobian=jacobian, step=step, tol=tol, max_iter=max_iter,
-                         fd_step=fd_step)
-        certificate = None
-        if shooting.converged:
-            certificate = certify(problem, shooting.levels, shooting.switch_times,
-                                  shooting.final_time)
-        init = {"method": method, "attempts": attempt, "candidates": len(candidates)}
-        solution = Solution(problem, shooting, certificate, init,
+    tried = []
+    for label, candidate, cap in plan:
+        details = {}
+        if not isinstance(candidate, BangBang):  # a deferred maker (the LP)
+            try:
+                candidate, details = candidate()
+            except SolveError as exc:
+                tried.append(f"{label}: {exc}")
+                continue
+        shooting, certificate = _attempt(problem, candidate, settings, cap)
+        tried.append(label)
+        init_info = {"method": label, "requested": "user" if guess is not None else init,
+                     "attempts": len(tried), **details}
+        solution = Solution(problem, shooting, certificate, init_info,
                             time.perf_counter() - started, settings)
         if solution.success:
             return solution
         if best is None or solution.status < best.status:
             best = solution
-    if len(candidates) > 1:
-        best.message += f" (tried {len(candidates)} heuristic guesses; give a guess to go on)"
+    if best is None:
+        raise SolveError("no initial guess could be formed: " + "; ".join(tried))
+    if len(plan) > 1:
+        best.message += (f" (tried {len(tried)} starts: {', '.join(tried)}; give a guess or "
+                         "another structure to go on)")
+    best.init["attempts"] = len(tried)
     best.solve_time = time.perf_counter() - started
     return best

@@ -1,0 +1,261 @@
+"""Robust time-optimal designs by sensitivity augmentation (the paper's Section 2).
+
+For parameters ``p`` the sensitivities ``D^α x = ∂^{|α|} x / ∂p^α`` obey, by Leibniz's rule,
+``(D^α x)' = Σ_{β <= α} C(α, β) (D^{α-β} A)(D^β x) + (D^α B) u``.  Appending them to the state
+and requiring ``D^α x(tf) = D^α xf`` makes the final state insensitive to ``p`` to order ``K``.
+
+Some of these conditions follow from others (the momentum of two masses does not depend on the
+spring, so ``m1 x1s + m2 x2s ≡ 0``).  The trajectory of the augmented system from rest stays in
+its controllable (Krylov) subspace, so only the conditions inside that subspace are
+independent: the problem is restricted to it, which keeps unknowns and conditions in balance
+and gives a controllable problem that can be certified as it is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from math import comb, prod
+
+import numpy as np
+
+from .errors import InputError
+from .model import multi_indices
+from .problem import TimeOptimalProblem
+
+__all__ = ["controllable_subspace", "robustify"]
+
+#: Arnoldi stops when the new Krylov direction is below this fraction of ‖Ã‖ times the
+#: previous one: such a direction is rounding noise of an exactly dependent condition (exact
+#: redundancies leave ~1e-16; genuine, weakly excited directions of our models are > 1e-6).
+KRYLOV_TOL = 1e-10
+
+
+def controllable_subspace(A: np.ndarray, B: np.ndarray, tol: float = KRYLOV_TOL) -> np.ndarray:
+    """Orthonormal basis of the controllable subspace ``span{B, AB, A²B, …}``.
+
+    Built by Arnoldi with re-orthogonalisation, which avoids the loss of digits of the explicit
+    Krylov matrix when ``A`` has fast modes.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n,)
+    tol : float
+        Relative size below which a new direction counts as dependent (see ``KRYLOV_TOL``).
+
+    Returns
+    -------
+    ndarray, shape (n, r)
+    """
+    n = A.shape[0]
+    norm_b = np.linalg.norm(B)
+    if norm_b == 0:
+        return np.zeros((n, 0))
+    scale = max(np.linalg.norm(A, 2), 1e-300)
+    basis = [B / norm_b]
+    while len(basis) < n:
+        w = A @ basis[-1]
+        size = np.linalg.norm(w)
+        for _ in range(2):  # twice is enough (Kahan–Parlett)
+            for v in basis:
+                w = w - (v @ w) * v
+        remaining = np.linalg.norm(w)
+        if remaining <= tol * max(scale, size):
+            break
+        basis.append(w / remaining)
+    return np.column_stack(basis)
+
+
+def _sensitivity_label(state: str, names: Sequence[str], alpha: tuple[int, ...]) -> str:
+    order = sum(alpha)
+    if order == 0:
+        return state
+    parts = "".join(f"∂{name}" + (f"^{count}" if count > 1 else "")
+                    for name, count in zip(names, alpha, strict=True) if count)
+    prefix = "∂" if order == 1 else f"∂^{order}"
+    return f"{prefix}{state}/{parts}"
+
+
+def robustify(problem: TimeOptimalProblem, parameters: Sequence[str] | str,
+              order: int = 1) -> TimeOptimalProblem:
+    """The time-optimal problem whose final state is insensitive to ``parameters``.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+        A problem built from a parametrised model (``model.problem(...)``), so that exact
+        derivatives of ``A`` and ``B`` are available.
+    parameters : str or sequence of str
+        Parameter names, e.g. ``"k"`` or ``["k", "m2"]``.
+    order : int, default 1
+        Highest derivative order made to vanish at ``tf``.
+
+    Returns
+    -------
+    TimeOptimalProblem
+        A controllable problem in the coordinates of the augmented system's controllable
+        subspace; its outputs are the original states and sensitivities, and its ``robust``
+        attribute records what was done (``explanation`` says it in words).
+
+    Raises
+    ------
+    InputError
+        For an unknown parameter, one the dynamics do not depend on, ``order < 1``, a problem
+        without a model, or a start that is not at rest.
+
+    References
+    ----------
+    The paper, Section 2 (Eqs. 17–23); Q. Liu and B. Wie, J. Guid. Control Dyn. 15(3), 1992;
+    T. Singh and S. R. Vadali, J. Guid. Control Dyn. 17(2), 1994.
+    """
+    if isinstance(parameters, str):
+        parameters = [p.strip() for p in parameters.split(",") if p.strip()]
+    names = list(dict.fromkeys(parameters))
+    if not names:
+        raise InputError("`parameters` must name at least one parameter to be robust to")
+    if isinstance(order, bool) or int(order) != order or order < 1:
+        raise InputError(f"`order` must be an integer >= 1, got {order}")
+    order = int(order)
+    model = problem.model
+    if model is None or not hasattr(model, "derivatives"):
+        raise InputError(
+            "robust designs need a parametrised model (e.g. bangbang.models.get(name).problem()"
+            " or a problem file), not bare matrices"
+        )
+    for name in names:
+        if name not in problem.parameters:
+            known = ", ".join(problem.parameters)
+            raise InputError(f"cannot be robust to unknown parameter `{name}` (known: {known})")
+        if not model.depends_on(name):
+            raise InputError(
+                f"the dynamics of {model.name} do not depend on `{name}`: there is nothing to be "
+                "robust to (A and B do not contain it)"
+            )
+
+    n = problem.n
+    derivatives = model.derivatives(problem.parameters, names, order)
+    indices = multi_indices(len(names), order)
+    position = {alpha: k for k, alpha in enumerate(indices)}
+    size = n * len(indices)
+    A_aug = np.zeros((size, size))
+    B_aug = np.zeros(size)
+    z0 = np.zeros(size)
+    zf = np.zeros(size)
+    for alpha in indices:
+        row = slice(n * position[alpha], n * (position[alpha] + 1))
+        _, dB, dx0, dxf = derivatives[alpha]
+        B_aug[row] = dB
+        z0[row], zf[row] = dx0, dxf
+        for beta in indices:
+            if all(b <= a for a, b in zip(alpha, beta, strict=True)):
+                gap = tuple(a - b for a, b in zip(alpha, beta, strict=True))
+                weight = prod(comb(a, b) for a, b in zip(alpha, beta, strict=True))
+                column = slice(n * position[beta], n * (position[beta] + 1))
+                A_aug[row, column] += weight * derivatives[gap][0]
+
+    scale = max(1.0, float(np.linalg.norm(A_aug, 2)) * max(1.0, float(np.linalg.norm(z0))))
+    if np.linalg.norm(A_aug @ z0) > 1e-12 * scale:
+        raise InputError(
+            "robust designs need a start at rest (A x0 = 0 and its parameter derivatives): "
+            "the sensitivities of a moving start change with tf"
+        )
+    basis = controllable_subspace(A_aug, B_aug)
+    rank = basis.shape[1]
+    xi_f, unattainable = _target_in_subspace(basis, zf - z0, n, names)
+    A_red = basis.T @ A_aug @ basis
+    B_red = basis.T @ B_aug
+    labels = [_sensitivity_label(state, names, alpha)
+              for alpha in indices for state in problem.state_names]
+    reduced = TimeOptimalProblem(
+        A_red, B_red, np.zeros(rank), xi_f, problem.umax, problem.umin, name=problem.name,
+        state_names=[f"ξ{i + 1}" for i in range(rank)], parameters=problem.parameters,
+        model=model,
+    )
+    reduced.set_outputs(basis, z0, labels, physical=n)
+    added = rank - n
+    redundant = size - rank
+    order_text = "" if order == 1 else f" to order {order}"
+    explanation = (
+        f"robust to {', '.join(names)}{order_text}: {added} independent conditions added"
+        f" ({redundant} of the {size - n} sensitivity conditions are implied by others), "
+        f"{n - 1} → {rank - 1} switches"
+    )
+    if unattainable:
+        worst = max(unattainable, key=lambda k: abs(unattainable[k]))
+        explanation += (
+            f"; no control can make every sensitivity vanish (e.g. a rigid-body displacement "
+            f"that depends on the parameter): the rest are kept at their least values, largest "
+            f"{labels[worst]}(tf) = {unattainable[worst]:.4g}"
+        )
+    reduced.robust = {
+        "parameters": names,
+        "order": order,
+        "conditions": size - n,
+        "independent_conditions": added,
+        "redundant_conditions": redundant,
+        "nominal_switches": n - 1,
+        "switches": rank - 1,
+        "explanation": explanation,
+        "unattainable": {labels[k]: v for k, v in unattainable.items()},
+    }
+    reduced.nominal = problem
+    return reduced
+
+
+#: Singular values of condition blocks below this are zero: the rows are those of an
+#: orthonormal basis (entries of order one), so this is an absolute rounding threshold.
+_RANK_TOL = 1e-10
+
+
+def _null_space(M: np.ndarray) -> np.ndarray:
+    if M.shape[0] == 0:
+        return np.eye(M.shape[1])
+    _, sigma, vt = np.linalg.svd(M)
+    return vt[int(np.sum(sigma > _RANK_TOL)):].T
+
+
+def _least_squares(M: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Minimum-norm least squares with the absolute cutoff ``_RANK_TOL``."""
+    u, sigma, vt = np.linalg.svd(M, full_matrices=False)
+    keep = sigma > _RANK_TOL
+    return vt[keep].T @ ((u[:, keep].T @ rhs) / sigma[keep])
+
+
+def _target_in_subspace(basis, offset, n, names):
+    """Target coordinates ``ξf`` in the reachable subspace, with ``basis @ ξf ≈ offset``.
+
+    The nominal conditions (rows ``0 … n-1``) are met exactly.  The sensitivity conditions
+    follow in groups of ``n`` rows — by derivative order, then parameter order — each imposed
+    exactly where it is compatible with the groups before it; of a group that no control can
+    meet (e.g. a rigid-body displacement that depends on a mass), only the one combination
+    in conflict is relaxed, to its least-squares value.  Returns ``ξf`` and the sensitivities
+    that remain non-zero ``{row: value}``.
+    """
+    scale = max(1.0, float(np.linalg.norm(offset)))
+    nominal = basis[:n]
+    xi = _least_squares(nominal, offset[:n])
+    if np.linalg.norm(nominal @ xi - offset[:n]) > 1e-9 * scale:
+        raise InputError("the nominal target is not reachable from the start")
+    free = _null_space(nominal)  # directions of ξ the conditions so far leave open
+    for start in range(n, basis.shape[0], n):
+        rows, target = basis[start:start + n], offset[start:start + n]
+        if free.shape[1] == 0:
+            break
+        R, rhs = rows @ free, target - rows @ xi
+        step = _least_squares(R, rhs)
+        conflict = R @ step - rhs
+        if np.linalg.norm(conflict) > 1e-9 * scale:
+            # keep every combination of this group orthogonal to the conflict exactly
+            keep = _null_space(conflict[None, :] / np.linalg.norm(conflict))
+            R, rhs = keep.T @ R, keep.T @ rhs
+            step = _least_squares(R, rhs)
+        xi = xi + free @ step
+        free = free @ _null_space(R)
+    if free.shape[1]:
+        raise InputError(
+            f"the robustness conditions for {', '.join(names)} leave the final state "
+            "undetermined; this case is not supported"
+        )
+    leftover = basis[n:] @ xi - offset[n:]
+    unattainable = {n + i: float(v) for i, v in enumerate(leftover) if abs(v) > 1e-9 * scale}
+    return xi, unattainable
