@@ -92,8 +92,8 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
     list of BangBang
         Alternating levels with switch times spread evenly over ``[0, T]``, for ``T`` the
         rigid-body time times 1 … 3 (for a system without a rigid mode, multiples of its
-        slowest time constant, with both starting signs), ordered by their boundary residual
-        ``‖x(T) - xf‖``.
+        slowest time constant, with both starting signs), ordered by the length of their
+        first Newton step (nearest first).
     """
     n = problem.n
     switches = n - 1 if switches is None else int(switches)
@@ -113,24 +113,38 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
         for sign in signs:
             levels = _alternating(sign, switches + 1, problem.umax, problem.umin)
             guesses.append(BangBang(levels, times, final_time))
-    return [guesses[k] for k in np.argsort(_even_residuals(problem, guesses), kind="stable")]
+    return [guesses[k] for k in np.argsort(_newton_distances(problem, guesses), kind="stable")]
 
 
-def _even_residuals(problem, guesses) -> np.ndarray:
-    """``‖x(tf) - xf‖`` of evenly spaced guesses: one arc map per guess serves all its arcs."""
+def _newton_distances(problem, guesses) -> np.ndarray:
+    """Length of the first Newton step ``‖J⁺F‖ / tf`` of each evenly spaced guess.
+
+    Unlike ``‖F‖`` this is affine invariant (Deuflhard), so it measures the distance to the
+    solution the same way whatever the coordinates of the state (robust problems live in an
+    arbitrary basis).  All arcs of an evenly spaced guess share one arc map, so ``F`` and the
+    exact Jacobian cost one small matrix exponential per guess.
+    """
     n = problem.n
     generator = np.zeros((n + 1, n + 1))
     generator[:n, :n] = problem.A
     generator[:n, n] = problem.B
     steps = np.array([g.durations[0] for g in guesses])
     maps = expm(generator[None, :, :] * steps[:, None, None])  # [[Φ(Δ), Γ(Δ)], [0, 1]]
-    residuals = np.empty(len(guesses))
-    for k, guess in enumerate(guesses):
-        x = problem.x0
-        for level in guess.levels:
-            x = maps[k, :n, :n] @ x + maps[k, :n, n] * level
-        residuals[k] = np.linalg.norm(x - problem.xf)
-    return residuals
+    phi, gamma = maps[:, :n, :n], maps[:, :n, n]
+    levels = np.array([g.levels for g in guesses])  # (K, N + 1): same count for every guess
+    switches = levels.shape[1] - 1
+    x = np.broadcast_to(problem.x0, (len(guesses), n))
+    for arc in range(switches + 1):  # loops over arcs, batched over the guesses
+        x = np.einsum("kab,kb->ka", phi, x) + gamma * levels[:, arc, None]
+    J = np.empty((len(guesses), n, switches + 1))
+    transition = np.broadcast_to(np.eye(n), phi.shape)
+    for i in range(switches, 0, -1):  # e^{A(tf - t_i)} = Φ(Δ)^(N + 1 - i)
+        transition = transition @ phi
+        J[:, :, i - 1] = (transition @ problem.B) * (levels[:, i - 1] - levels[:, i])[:, None]
+    J[:, :, switches] = x @ problem.A.T + np.outer(levels[:, -1], problem.B)
+    finals = np.array([g.final_time for g in guesses])
+    steps = np.einsum("kab,kb->ka", np.linalg.pinv(J), problem.xf - x)  # batched J⁺F
+    return np.linalg.norm(steps, axis=1) / finals
 
 
 # -- structure and guess from a linear program on a zero-order-hold grid ------------------------
