@@ -157,3 +157,90 @@ def test_console_script_end_to_end():
                              "--json", "-"], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["certificate"]["passed"] is True
+
+
+def test_solve_robust_json(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--robust", "k", "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and data["robust"]["parameters"] == ["k"] and data["robust"]["order"] == 1
+    assert np.round(data["switch_times"], 4).tolist() == [0.7124, 1.6563, 2.933, 4.2096, 5.1536]
+    assert data["certificate"]["passed"] is True
+
+
+def test_solve_robust_order_two_summary(capsys):
+    code, out, _ = run(capsys, "solve", "two-mass-spring", "--robust", "k", "--robust-order", "2")
+    assert code == 0 and "3 → 7 switches" in out
+
+
+def test_problem_file_robust_table(capsys, tmp_path):
+    text = GOOD.replace("[guess]\nlevels = [1, -1, 1, -1]\nswitch_times = [1.0, 2.1, 3.2]\n"
+                        "final_time = 4.2\n", "[robust]\nparameters = [\"k\"]\n")
+    code, out, _ = run(capsys, "solve", _write(tmp_path, text), "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and len(data["switch_times"]) == 5
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--robust", "q"], "unknown parameter `q`"),
+        (["--robust", "d"], "do not depend on `d`"),
+        (["--robust", "k", "--robust-order", "0"], "`order` must be"),
+        (["--robust-order", "2"], "needs `--robust P`"),
+        (["--robust", ","], "needs parameter names"),
+    ],
+)
+def test_bad_robust_options(capsys, argv, match):
+    code, _, err = run(capsys, "solve", "two-mass-spring", *argv)
+    assert code == 2 and match in err and err.count("\n") == 1
+
+
+@pytest.fixture(scope="module")
+def designs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("designs")
+    main(["solve", "two-mass-spring", "--json", str(folder / "nominal.json")])
+    main(["solve", "two-mass-spring", "--robust", "k", "--json", str(folder / "robust.json")])
+    return folder
+
+
+def test_residual_command(capsys, designs, tmp_path):
+    capsys.readouterr()
+    code, out, _ = run(capsys, "residual", "two-mass-spring",
+                       "--control", str(designs / "nominal.json"),
+                       "--control", str(designs / "robust.json"),
+                       "--param", "k=0.7:1.3:0.05", "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and data["parameter"] == "k" and len(data["values"]) == 13
+    nominal, robust = data["controls"]
+    row = {round(r["value"], 6): r for r in nominal["rows"]}[1.2]
+    assert row["amplitude"]["x2"] == pytest.approx(0.122, abs=5e-4)
+    assert robust["robust"]["parameters"] == ["k"]
+    code, out, _ = run(capsys, "residual", "two-mass-spring",
+                       "--control", str(designs / "robust.json"), "--param", "k=0.8:1.2:0.1",
+                       "--plot", str(tmp_path / "r.png"))
+    assert code == 0 and "|x2|" in out and (tmp_path / "r.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--param", "k=1:0.5:0.1"], "LO <= HI"),
+        (["--param", "k=0.7:1.3"], "NAME=LO:HI:STEP"),
+        (["--param", "q=0.7:1.3:0.1"], "unknown parameter `q`"),
+        (["--param", "k=0.7:1.3:0.1", "--param", "m2=0.5:1:0.1"], "one swept parameter"),
+        ([], "is required"),
+    ],
+)
+def test_bad_residual_input(capsys, designs, extra, match):
+    code, _, err = run(capsys, "residual", "two-mass-spring",
+                       "--control", str(designs / "nominal.json"), *extra)
+    assert code == 2 and match in err and err.count("\n") == 1
+
+
+def test_residual_needs_a_solution_file(capsys, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"levels": [1]}')
+    for path, match in ((str(tmp_path / "none.json"), "not found"), (str(bad), "missing")):
+        code, _, err = run(capsys, "residual", "two-mass-spring", "--control", path,
+                           "--param", "k=0.7:1.3:0.1")
+        assert code == 2 and match in err

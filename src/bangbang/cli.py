@@ -45,7 +45,7 @@ def _parse_numbers(text: str, option: str) -> list[float]:
 
 
 def _load_target(target: str):
-    """A built-in model name or a TOML file: returns (model, file guess or None)."""
+    """A built-in model name or a TOML file: returns (model, file guess, file robust)."""
     from . import models
 
     path = Path(target)
@@ -53,8 +53,8 @@ def _load_target(target: str):
         from .io import load_problem_file
 
         loaded = load_problem_file(path)
-        return loaded.model, loaded.guess
-    return models.get(target), None
+        return loaded.model, loaded.guess, loaded.robust
+    return models.get(target), None, None
 
 
 def _guess(problem, file_guess, args):
@@ -85,15 +85,28 @@ def _solve(args) -> int:
     from .solution import solve
 
     overrides = dict(_parse_param(p) for p in args.param)
-    model, file_guess = _load_target(args.model)
+    model, file_guess, file_robust = _load_target(args.model)
     problem = model.problem(overrides)
+    robust = dict(file_robust or {})
+    if args.robust is not None:
+        robust["parameters"] = [p.strip() for p in args.robust.split(",") if p.strip()]
+        if not robust["parameters"]:
+            raise InputError("`--robust` needs parameter names, e.g. --robust k or --robust k,m2")
+    if args.robust_order is not None:
+        if not robust.get("parameters"):
+            raise InputError("`--robust-order` needs `--robust P` (or [robust] in the file)")
+        robust["order"] = args.robust_order
+    if robust.get("parameters"):
+        from .robust import robustify
+
+        problem = robustify(problem, robust["parameters"], robust.get("order", 1))
     guess = _guess(problem, file_guess, args)
     if args.json not in (None, "-"):
         _check_writable(args.json, "--json")
     if args.plot is not None:
         _check_writable(args.plot, "--plot")
-    solution = solve(problem, guess, jacobian=args.jacobian, step=args.step, tol=args.tol,
-                     max_iter=args.max_iter, fd_step=args.fd_step)
+    solution = solve(problem, guess, init=args.init, jacobian=args.jacobian, step=args.step,
+                     tol=args.tol, max_iter=args.max_iter, fd_step=args.fd_step)
     if args.json == "-":
         sys.stdout.write(solution.to_json())
     else:
@@ -105,6 +118,101 @@ def _solve(args) -> int:
     if args.plot is not None:
         solution.plot(args.plot)
     return EXIT_OK if solution.success else EXIT_FAILED
+
+
+def _read_control(path: str):
+    import json
+
+    from .control import BangBang
+
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"`--control {path}`: file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"`--control {path}`: not readable JSON ({exc})") from None
+    missing = [k for k in ("levels", "switch_times", "final_time") if k not in data]
+    if not isinstance(data, dict) or missing:
+        raise InputError(f"`--control {path}`: not a bangbang solution (missing "
+                         f"{', '.join(missing) or 'fields'})")
+    try:
+        control = BangBang(data["levels"], data["switch_times"], data["final_time"])
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"`--control {path}`: {exc}") from None
+    return data, control
+
+
+def _residual(args) -> int:
+    from .residual import parse_range, residual_vibration
+
+    model, _, _ = _load_target(args.model)
+    sweep, fixed = None, {}
+    for text in args.param:
+        if ":" in text:
+            if sweep is not None:
+                raise InputError("give one swept parameter (NAME=LO:HI:STEP) at a time")
+            sweep = parse_range(text)
+        else:
+            name, value = _parse_param(text)
+            fixed[name] = value
+    if sweep is None:
+        raise InputError("`--param NAME=LO:HI:STEP` is required: which parameter to sweep")
+    name, values = sweep
+    model.values({**fixed, name: float(values[0])})  # unknown names fail before any work
+    for path in (args.json, args.plot):
+        if path not in (None, "-"):
+            _check_writable(path, "--json" if path == args.json else "--plot")
+    controls = []
+    for path in args.control:
+        data, control = _read_control(path)
+        designed = {k: v for k, v in (data.get("parameters") or {}).items()
+                    if k in model.defaults}
+        base = {**designed, **fixed}
+        rows = residual_vibration(model, control, name, values, base)
+        robust = data.get("robust") or {"parameters": [], "order": 0}
+        label = Path(path).stem
+        if robust.get("parameters"):
+            label += f" (robust to {', '.join(robust['parameters'])})"
+        controls.append({"label": label, "file": str(path), "robust": robust,
+                         "designed_for": designed, "final_time": control.final_time,
+                         "control": control, "rows": rows})
+    report = {
+        "model": model.name, "parameter": name, "values": [float(v) for v in values],
+        "fixed": fixed,
+        "controls": [{k: v for k, v in c.items() if k != "control"} | {
+            "rows": [r.to_dict() for r in c["rows"]]} for c in controls],
+    }
+    import json
+
+    text = json.dumps(report, indent=2) + "\n"
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        print(_residual_table(report))
+    if args.json not in (None, "-"):
+        from .io import write_atomic
+
+        write_atomic(args.json, text)
+    if args.plot is not None:
+        from .plotting import plot_residual
+
+        plot_residual(model, controls, name, values, fixed, args.plot)
+    return EXIT_OK
+
+
+def _residual_table(report) -> str:
+    name = report["parameter"]
+    lines = [f"{report['model']}: residual vibration after tf against {name}"]
+    for control in report["controls"]:
+        lines.append(f"  control {control['label']}, tf = {control['final_time']:.6g}")
+        positions = list(control["rows"][0]["amplitude"])
+        header = f"    {name:>8}" + "".join(f"{'|' + p + '|':>12}" for p in positions)
+        lines.append(header + f"{'energy':>12}")
+        for row in control["rows"]:
+            cells = "".join(f"{row['amplitude'][p]:>12.4g}" for p in positions)
+            energy = "—" if row["energy"] is None else f"{row['energy']:.4g}"
+            lines.append(f"    {row['value']:>8.4g}{cells}{energy:>12}")
+    return "\n".join(lines)
 
 
 def _check_writable(path: str, option: str) -> None:
@@ -156,9 +264,31 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--switch-times", metavar="T1,T2,...", help="guess: switch times")
     solve.add_argument("--final-time", type=_positive_float, metavar="TF",
                        help="guess: final time")
+    solve.add_argument("--robust", metavar="P[,Q]",
+                       help="make the final state insensitive to these parameters")
+    solve.add_argument("--robust-order", type=int, metavar="K",
+                       help="highest sensitivity order made to vanish (default 1)")
+    solve.add_argument("--init", choices=("auto", "heuristic", "lp"), default="auto",
+                       help="where the structure comes from without a guess (default auto)")
     solve.add_argument("--json", metavar="PATH|-", help="write the solution JSON ('-': stdout)")
     solve.add_argument("--plot", metavar="PATH", help="save the states/control figure (PNG)")
     solve.set_defaults(handler=_solve)
+
+    residual = commands.add_parser(
+        "residual", help="residual vibration of a control over a parameter range",
+        description="Apply the control(s) of solution JSON files to MODEL with one parameter "
+        "swept over LO:HI:STEP and report the residual amplitude of each position and the "
+        "residual energy after tf. Several --control files are drawn on one plot.",
+    )
+    residual.add_argument("model", metavar="MODEL_OR_FILE")
+    residual.add_argument("--control", action="append", required=True, metavar="SOLUTION.json",
+                          help="a solution JSON from `bangbang solve --json` (repeatable)")
+    residual.add_argument("--param", action="append", default=[], metavar="NAME=LO:HI:STEP",
+                          help="the swept parameter (one range) and fixed overrides NAME=VALUE")
+    residual.add_argument("--json", metavar="PATH|-", help="write the table as JSON")
+    residual.add_argument("--plot", metavar="PATH",
+                          help="save the sensitivity curves and time histories (PNG)")
+    residual.set_defaults(handler=_residual)
     return parser
 
 
@@ -176,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return EXIT_BAD_INPUT
-        if args.step > 1:
+        if getattr(args, "step", 1.0) > 1:
             raise InputError(f"`--step` (ρ) must be in (0, 1], got {args.step}")
         return args.handler(args)
     except SystemExit as exc:  # --help and --version

@@ -14,13 +14,15 @@ from .model import LinearModel
 
 __all__ = ["ProblemFile", "load_problem_file", "write_atomic"]
 
-_TOP_LEVEL = {"name", "dynamics", "parameters", "boundary", "control", "guess", "robust"}
+_TOP_LEVEL = {"name", "dynamics", "parameters", "boundary", "control", "guess", "robust",
+              "energy"}
 _SECTIONS = {
     "dynamics": {"A", "B", "states", "control", "rhs"},
     "boundary": {"x0", "xf"},
     "control": {"max", "min"},
     "guess": {"levels", "switch_times", "final_time"},
     "robust": {"parameters", "order"},
+    "energy": {"mass", "stiffness"},
 }
 
 
@@ -127,6 +129,7 @@ def load_problem_file(path: str | Path) -> ProblemFile:
     for key in ("x0", "xf"):
         if key not in boundary:
             raise InputError(f"{path.name}: `[boundary]` needs `{key}`")
+    energy = _table(data, "energy", path, required=False) or {}
     try:
         model = LinearModel(
             name,
@@ -137,6 +140,8 @@ def load_problem_file(path: str | Path) -> ProblemFile:
             xf=boundary["xf"],
             umax=control.get("max", 1.0),
             umin=control.get("min"),
+            mass=energy.get("mass"),
+            stiffness=energy.get("stiffness"),
         )
     except InputError as exc:
         raise InputError(f"{path.name}: {exc}") from None
@@ -150,6 +155,16 @@ def load_problem_file(path: str | Path) -> ProblemFile:
         if "final_time" in guess:
             guess["final_time"] = _numbers([guess["final_time"]], "guess.final_time")[0]
     robust = _table(data, "robust", path, required=False)
+    if robust is not None:
+        parameters = robust.get("parameters", [])
+        if isinstance(parameters, str):
+            parameters = [parameters]
+        if not isinstance(parameters, list) or not all(isinstance(p, str) for p in parameters):
+            raise InputError(f"{path.name}: `robust.parameters` must be a list of names")
+        order = robust.get("order", 1)
+        if isinstance(order, bool) or not isinstance(order, int):
+            raise InputError(f"{path.name}: `robust.order` must be an integer")
+        robust = {"parameters": parameters, "order": order}
     return ProblemFile(model=model, guess=guess, robust=robust, path=path)
 
 

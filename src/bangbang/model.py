@@ -46,6 +46,10 @@ class LinearModel:
     nonnegative : sequence of str, optional
         Parameters that must be non-negative (damping).
     description : str, optional
+    mass, stiffness : nested sequence of str or number, shape (m, m), optional
+        For a mechanical model with state ``x = [q; v]`` (``n = 2m``): the mass and stiffness
+        matrices, so that residual vibration energy ``½ vᵀMv + ½ (q - qf)ᵀK(q - qf)`` is
+        physical.  Without them the residual analysis reports amplitudes only.
     """
 
     def __init__(
@@ -63,6 +67,8 @@ class LinearModel:
         positive: Sequence[str] = (),
         nonnegative: Sequence[str] = (),
         description: str = "",
+        mass=None,
+        stiffness=None,
     ):
         self.name = name
         self.defaults = {}
@@ -98,6 +104,14 @@ class LinearModel:
         for key in (*positive, *nonnegative):
             if key not in self.defaults:
                 raise InputError(f"constraint on unknown parameter `{key}`")
+        self.mass = self.stiffness = None
+        if (mass is None) != (stiffness is None):
+            raise InputError("`mass` and `stiffness` must be given together")
+        if mass is not None:
+            if n % 2:
+                raise InputError(f"`mass`/`stiffness` need a state [q; v] of even size, got {n}")
+            self.mass = _parse_matrix(mass, names, "mass", n // 2)
+            self.stiffness = _parse_matrix(stiffness, names, "stiffness", n // 2)
         self.positive = tuple(positive)
         self.nonnegative = tuple(nonnegative)
         self.description = description
@@ -136,6 +150,19 @@ class LinearModel:
         A = np.array([[e.evaluate(values) for e in row] for row in self.A])
         B = np.array([e.evaluate(values) for e in self.B])
         return A, B
+
+    @property
+    def positions(self) -> list[int]:
+        """Indices of the position states (all states for a non-mechanical model)."""
+        return list(range(self.n // 2)) if self.mass is not None else list(range(self.n))
+
+    def energy_matrices(self, values: Mapping[str, float]):
+        """Numeric ``(M, K)`` or None for a model without mechanical structure."""
+        if self.mass is None:
+            return None
+        M = np.array([[e.evaluate(values) for e in row] for row in self.mass])
+        K = np.array([[e.evaluate(values) for e in row] for row in self.stiffness])
+        return M, K
 
     def depends_on(self, name: str) -> bool:
         """True when ``A`` or ``B`` uses parameter ``name``."""
@@ -204,6 +231,18 @@ class LinearModel:
 
     def __repr__(self) -> str:
         return f"LinearModel({self.name!r}, n={self.n}, parameters={self.defaults})"
+
+
+def _parse_matrix(rows, names, where: str, size: int) -> list[list[Expression]]:
+    if isinstance(rows, str) or not isinstance(rows, Sequence) or len(rows) != size:
+        raise InputError(f"`{where}` must be a {size}×{size} matrix")
+    parsed = []
+    for i, row in enumerate(rows):
+        if isinstance(row, str) or not isinstance(row, Sequence) or len(row) != size:
+            raise InputError(f"`{where}` must be a {size}×{size} matrix (row {i})")
+        parsed.append([parse_expression(e, names, where=f"{where}[{i}][{j}]")
+                       for j, e in enumerate(row)])
+    return parsed
 
 
 def _check_value(key: str, value) -> float:

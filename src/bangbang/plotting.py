@@ -19,15 +19,17 @@ def _pyplot():
 
 
 def _grid(solution):
-    """Time grid, states and switching function from the certificate's samples."""
+    """Time grid, outputs (the physical states) and switching function."""
+    p = solution.problem
     grid = solution.certificate.grid if solution.certificate is not None else {}
     if grid:
         t = grid["t"].reshape(-1)
-        x = grid["x"].reshape(-1, solution.problem.n)
+        x = grid["x"].reshape(-1, p.n)
         phi = grid["phi"].reshape(-1)
-        return t, x, phi
-    t = np.linspace(0.0, solution.final_time, 801)
-    return t, solution.state(t), None
+    else:
+        t = np.linspace(0.0, solution.final_time, 801)
+        x, phi = solution.state(t), None
+    return t, x @ p.output_matrix.T + p.output_offset, phi
 
 
 def _mark_switches(ax, solution):
@@ -46,15 +48,20 @@ def plot_states(solution, ax=None):
     plt = _pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 3.5))
-    t, x, _ = _grid(solution)
-    for i, name in enumerate(solution.problem.state_names):
-        ax.plot(t, x[:, i], label=name)
-    for value in np.unique(solution.problem.xf):
+    t, y, _ = _grid(solution)
+    p = solution.problem
+    physical = p.physical_outputs
+    for i, name in enumerate(p.output_names[:physical]):
+        ax.plot(t, y[:, i], label=name)
+    final = (p.output_matrix @ p.xf + p.output_offset)[:physical]
+    for value in np.unique(np.round(final, 12)):
         ax.axhline(value, color="0.85", linewidth=0.6, zorder=0)
     _mark_switches(ax, solution)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("state")
-    ax.set_title(f"{solution.problem.name}: response to the time-optimal control")
+    robust = p.robust or {}
+    label = f" (robust to {', '.join(robust['parameters'])})" if robust.get("parameters") else ""
+    ax.set_title(f"{p.name}{label}: response to the time-optimal control")
     ax.legend(loc="best", fontsize="small", ncol=2)
     ax.set_xlim(0, solution.final_time)
     return ax
@@ -113,12 +120,84 @@ def plot_solution(solution, path: str | Path | None = None):
     top.set_xlabel("")
     plot_control(solution, bottom)
     if path is not None:
-        from io import BytesIO
-
-        from .io import write_atomic
-
-        buffer = BytesIO()
-        fig.savefig(buffer, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
-        write_atomic(path, buffer.getvalue())
-        plt.close(fig)
+        _save(fig, path)
     return fig
+
+
+def plot_residual(model, controls, parameter, values, fixed, path=None):
+    """Sensitivity curves (residual amplitude and energy against the parameter, one line per
+    control) above the time histories of the first position (the paper's Figs. 5 and 6).
+
+    Parameters
+    ----------
+    model : LinearModel
+    controls : list of dict
+        Each with ``label``, ``control`` (BangBang), ``rows`` (ResidualRow list) and
+        ``designed_for`` (parameters).
+    parameter : str
+    values : array_like
+    fixed : dict
+        Parameters held fixed.
+    path : str or Path, optional
+    """
+    from .residual import response
+
+    plt = _pyplot()
+    fig = plt.figure(figsize=(11, 8), layout="constrained")
+    grid = fig.add_gridspec(2, 2)
+    amp_ax, energy_ax = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
+    positions = list(controls[0]["rows"][0].amplitude)
+    tracked = positions[-1]
+    for k, entry in enumerate(controls):
+        color = f"C{k}"
+        rows = entry["rows"]
+        for j, name in enumerate(positions):
+            amp_ax.plot(values, [r.amplitude[name] for r in rows], color=color,
+                        linestyle=("-", "--", ":", "-.")[j % 4],
+                        label=f"{entry['label']}: {name}")
+        energies = [r.energy for r in rows]
+        if all(e is not None for e in energies):
+            energy_ax.semilogy(values, np.maximum(energies, 1e-300), color=color,
+                               label=entry["label"])
+    top = energy_ax.get_ylim()[1]
+    energy_ax.set_ylim(bottom=max(energy_ax.get_ylim()[0], 1e-8 * top))  # the nominal dips to 0
+    for ax in (amp_ax, energy_ax):
+        ax.set_xlabel(parameter)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    amp_ax.set_ylabel("residual amplitude after tf")
+    amp_ax.set_title("residual vibration amplitude")
+    energy_ax.set_ylabel("residual energy after tf")
+    energy_ax.set_title("residual vibration energy")
+
+    # time histories at a few parameter values (Figs. 5–6)
+    picks = np.unique(np.quantile(values, [0.0, 0.5, 0.75, 1.0], method="nearest"))
+    t_end = 1.6 * max(entry["control"].final_time for entry in controls)
+    index = model.state_names.index(tracked)
+    for k, entry in enumerate(controls[:2]):
+        ax = fig.add_subplot(grid[1, k])
+        for j, value in enumerate(picks):
+            params = {**entry["designed_for"], **fixed, parameter: float(value)}
+            t, x = response(model, entry["control"], params, t_end)
+            ax.plot(t, x[:, index], color=plt.cm.viridis(j / max(1, len(picks) - 1)),
+                    label=f"{parameter} = {value:g}")
+        ax.axvline(entry["control"].final_time, color="0.5", linestyle=":", linewidth=0.8)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(tracked)
+        ax.set_title(f"{tracked} under {entry['label']}")
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+    if path is not None:
+        _save(fig, path)
+    return fig
+
+
+def _save(fig, path):
+    from io import BytesIO
+
+    from .io import write_atomic
+
+    buffer = BytesIO()
+    fig.savefig(buffer, dpi=110, format=Path(path).suffix.lstrip(".") or "png")
+    write_atomic(path, buffer.getvalue())
+    _pyplot().close(fig)

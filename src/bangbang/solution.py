@@ -134,6 +134,15 @@ class Solution:
         values = np.einsum("kab,kb->ka", expm(augmented), starts)[:, :-1]
         return values.reshape((*t.shape, dyn.n))
 
+    def output(self, t) -> np.ndarray:
+        """Outputs ``y(t) = C x(t) + offset`` (shape ``t.shape + (m,)``).
+
+        For a robust problem these are the original states followed by their sensitivities
+        (names in ``problem.output_names``); otherwise they are the states.
+        """
+        p = self.problem
+        return self.state(t) @ p.output_matrix.T + p.output_offset
+
     def costate(self, t) -> np.ndarray:
         """Co-state ``λ(t) = e^{-Aᵀt} λ(0)`` (shape ``t.shape + (n,)``)."""
         if self.certificate is None:
@@ -188,6 +197,7 @@ class Solution:
             "settings": dict(self.settings),
             "bounds": {"umin": self.problem.umin, "umax": self.problem.umax},
             "state_names": list(self.problem.state_names),
+            "output_names": list(self.problem.output_names),
             "x0": self.problem.x0.tolist(),
             "xf": self.problem.xf.tolist(),
             "solve_time": float(self.solve_time),
@@ -205,6 +215,8 @@ class Solution:
         """A short human-readable account."""
         lines = [f"{self.problem.name}: {'SOLVED' if self.success else 'FAILED'}"]
         lines.append(f"  {self.message}")
+        if self.problem.robust:
+            lines.append(f"  robust        {self.problem.robust['explanation']}")
         switches = ", ".join(f"{t:.7f}" for t in self.switch_times)
         lines.append(f"  levels        {', '.join(f'{u:g}' for u in self.levels)}")
         lines.append(f"  switch times  {switches}")

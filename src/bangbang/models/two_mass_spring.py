@@ -50,4 +50,6 @@ def model() -> LinearModel:
         positive=("m1", "m2", "k", "umax"),
         nonnegative=("c",),
         description="two masses, spring k and damper c, force on mass 1; rest to rest by d",
+        mass=[["m1", 0], [0, "m2"]],
+        stiffness=[["k", "-k"], ["-k", "k"]],
     )
