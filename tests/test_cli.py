@@ -244,3 +244,20 @@ def test_residual_needs_a_solution_file(capsys, tmp_path):
         code, _, err = run(capsys, "residual", "two-mass-spring", "--control", path,
                            "--param", "k=0.7:1.3:0.1")
         assert code == 2 and match in err
+
+
+def test_output_files_get_ordinary_permissions(capsys, tmp_path):
+    import os
+
+    run(capsys, "solve", "two-mass-spring", "--json", str(tmp_path / "s.json"))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "s.json").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_closed_stdout_is_not_a_traceback(tmp_path):
+    command = (f"{sys.executable} -m bangbang solve two-mass-spring --plot {tmp_path / 'p.png'}"
+               " | head -1")
+    result = subprocess.run(["bash", "-c", command], capture_output=True, text=True,
+                            check=False)
+    assert "Traceback" not in result.stderr and (tmp_path / "p.png").exists()

@@ -50,3 +50,14 @@ def test_method_doc_example_output_is_current(capsys):
     doc = (ROOT / "docs" / "method.md").read_text()
     block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", doc, re.S).group(1)
     assert block.strip() == out.strip()
+
+
+def test_robust_doc_example_output_is_current(capsys):
+    from bangbang.cli import main
+
+    main(["solve", "two-mass-spring", "--robust", "k"])
+    out = capsys.readouterr().out
+    doc = (ROOT / "docs" / "robust.md").read_text()
+    block = re.search(r"\$ bangbang solve two-mass-spring --robust k\n(.+?)```", doc,
+                      re.S).group(1)
+    assert block.strip() == out.strip()

@@ -107,16 +107,17 @@ def _solve(args) -> int:
         _check_writable(args.plot, "--plot")
     solution = solve(problem, guess, init=args.init, jacobian=args.jacobian, step=args.step,
                      tol=args.tol, max_iter=args.max_iter, fd_step=args.fd_step)
-    if args.json == "-":
-        sys.stdout.write(solution.to_json())
-    else:
-        print(solution.summary())
+    # files first: a closed stdout (`| head`) must not cost the user their outputs
     if args.json not in (None, "-"):
         from .io import write_atomic
 
         write_atomic(args.json, solution.to_json())
     if args.plot is not None:
         solution.plot(args.plot)
+    if args.json == "-":
+        sys.stdout.write(solution.to_json())
+    else:
+        print(solution.summary())
     return EXIT_OK if solution.success else EXIT_FAILED
 
 
@@ -185,10 +186,6 @@ def _residual(args) -> int:
     import json
 
     text = json.dumps(report, indent=2) + "\n"
-    if args.json == "-":
-        sys.stdout.write(text)
-    else:
-        print(_residual_table(report))
     if args.json not in (None, "-"):
         from .io import write_atomic
 
@@ -197,6 +194,10 @@ def _residual(args) -> int:
         from .plotting import plot_residual
 
         plot_residual(model, controls, name, values, fixed, args.plot)
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        print(_residual_table(report))
     return EXIT_OK
 
 
@@ -319,4 +320,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def run() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away (`bangbang … | head`): not an error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = EXIT_OK
+    sys.exit(code)

@@ -179,6 +179,9 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     try:
         with os.fdopen(handle, mode) as stream:
             stream.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes 0600; give what open() would
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):
