@@ -41,7 +41,7 @@ def designs():
         repeats = 200 if sol.init["method"] == "heuristic" else 10
         ms = median_ms(run, repeats)
         print(f"{label:<28} {len(sol.switch_times):>8d} {sol.final_time:>10.6f} "
-              f"{str(sol.certificate.passed if sol.certificate else False):>9} "
+              f"{sol.certificate.passed if sol.certificate else False!s:>9} "
               f"{sol.init['method']:>9} {ms:>10.2f}")
     print("target: robust design plus certificate <= 5 ms in-process (robust k)\n")
 
