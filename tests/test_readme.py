@@ -9,6 +9,13 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 README = (ROOT / "README.md").read_text()
+_ROUNDING = re.compile(r"\d\.\de-(1[2-9]|[2-9]\d)")
+
+
+def same_output(documented: str, actual: str) -> bool:
+    """Equal up to numbers at rounding level (<= 1e-12), which any refactor may change."""
+    return _ROUNDING.sub("<rounding>", documented.strip()) == _ROUNDING.sub(
+        "<rounding>", actual.strip())
 
 
 def _commands():
@@ -32,7 +39,7 @@ def test_readme_example_output_is_current(capsys):
     main(["solve", "two-mass-spring"])
     out = capsys.readouterr().out
     block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", README, re.S).group(1)
-    assert block.strip() == out.strip()
+    assert same_output(block, out), out
 
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff is in the [test] extra")
@@ -49,7 +56,7 @@ def test_method_doc_example_output_is_current(capsys):
     out = capsys.readouterr().out
     doc = (ROOT / "docs" / "method.md").read_text()
     block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", doc, re.S).group(1)
-    assert block.strip() == out.strip()
+    assert same_output(block, out), out
 
 
 def test_robust_doc_example_output_is_current(capsys):
@@ -60,4 +67,4 @@ def test_robust_doc_example_output_is_current(capsys):
     doc = (ROOT / "docs" / "robust.md").read_text()
     block = re.search(r"\$ bangbang solve two-mass-spring --robust k\n(.+?)```", doc,
                       re.S).group(1)
-    assert block.strip() == out.strip()
+    assert same_output(block, out), out

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = ["Certificate", "certify"]
 
@@ -268,7 +267,7 @@ def _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, sca
         t_lo, t_hi = times[k, j + 1], times[k, j + 3]
 
         def signed_phi(t, k=k, start=start):
-            lam = expm(-dyn.A.T * (t - start)) @ costate_nodes[k]
+            lam = dyn.costate_transition([t - start])[0] @ costate_nodes[k]
             return expected[k] * float(lam @ B) / scale
 
         best = minimize_scalar(signed_phi, bounds=(t_lo, t_hi), method="bounded",

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-__all__ = ["LinearDynamics", "sample_powers"]
+__all__ = ["LinearDynamics", "ModalDynamics", "make_dynamics", "sample_powers"]
 
 
 def sample_powers(step_matrices: np.ndarray, start_vectors: np.ndarray, count: int) -> np.ndarray:
@@ -89,6 +89,28 @@ class LinearDynamics:
         """
         return expm(self._augmented(levels, durations))
 
+    def transitions(self, times) -> np.ndarray:
+        """``e^{A t}`` for each ``t`` (shape ``(len(times), n, n)``)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        return expm(self.A[None, :, :] * times[:, None, None])
+
+    def states_at(self, nodes, levels, edges, t) -> np.ndarray:
+        """Exact states at arbitrary times ``t`` inside ``[edges[0], edges[-1]]``.
+
+        Parameters
+        ----------
+        nodes : ndarray, shape (k + 1, n)
+            States at the arc boundaries (from :meth:`propagate`).
+        levels : ndarray, shape (k,)
+        edges : ndarray, shape (k + 1,)
+        t : ndarray
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(levels) - 1)
+        maps = self.arc_maps(np.asarray(levels)[index], t - edges[index])
+        starts = np.hstack([nodes[index], np.ones((len(t), 1))])
+        return np.einsum("kab,kb->ka", maps, starts)[:, :-1]
+
     def propagate(self, x0, levels, durations):
         """States at the arc boundaries.
 
@@ -116,7 +138,7 @@ class LinearDynamics:
         ndarray, shape (k, count + 1, n)
         """
         durations = np.asarray(durations, dtype=float)
-        steps = expm(self._augmented(levels, durations / count))
+        steps = self.arc_maps(levels, durations / count)
         starts = np.hstack([nodes[:-1], np.ones((len(durations), 1))])
         return sample_powers(steps, starts, count)[:, :, : self.n]
 
@@ -129,7 +151,7 @@ class LinearDynamics:
             ``λ`` at the start of every arc.
         """
         durations = np.asarray(durations, dtype=float)
-        steps = expm(-self.A.T[None, :, :] * (durations / count)[:, None, None])
+        steps = self.costate_transition(durations / count)
         return sample_powers(steps, np.asarray(costate_nodes, dtype=float), count)
 
     def costate_transition(self, times) -> np.ndarray:
@@ -139,8 +161,8 @@ class LinearDynamics:
         -------
         ndarray, shape (len(times), n, n)
         """
-        times = np.asarray(times, dtype=float)
-        return expm(-self.A.T[None, :, :] * times[:, None, None])
+        times = np.asarray(times, dtype=float).reshape(-1)
+        return self.transitions(-times).transpose(0, 2, 1)
 
     def endpoint(self, x0, levels, edges, jacobian: bool = True):
         """Final state and its exact Jacobian with respect to ``(t_1, …, t_N, tf)``.
@@ -175,3 +197,77 @@ class LinearDynamics:
             J[:, i - 1] = transition @ self.B * (levels[i - 1] - levels[i])
         J[:, switches] = self.A @ x_final + self.B * levels[-1]
         return x_final, J
+
+
+class ModalDynamics(LinearDynamics):
+    """Decoupled modes ``η_i'' + ω_i² η_i = β_i u``: arcs in closed form, no ``expm``.
+
+    The state is ``x = [η; η']``, so ``A = [[0, I], [-diag(ω²), 0]]`` and ``B = [0; β]``
+    (flexible structures in modal coordinates, rigid modes with ``ω = 0``).  Use
+    :func:`make_dynamics`, which recognises the structure.
+    """
+
+    def __init__(self, A, B):
+        super().__init__(A, B)
+        self.m = self.n // 2
+        self.omega = np.sqrt(np.maximum(-np.diag(self.A[self.m :, : self.m]), 0.0))
+        self.beta = self.B[self.m :]
+
+    def _blocks(self, times):
+        """cos, sin/ω, -ω sin per mode and time, with the ω → 0 limits exact."""
+        times = np.asarray(times, dtype=float).reshape(-1, 1)
+        omega = self.omega[None, :]
+        phase = omega * times
+        cos, sin = np.cos(phase), np.sin(phase)
+        rigid = omega == 0
+        safe = np.where(rigid, 1.0, omega)
+        sin_over = np.where(rigid, times, sin / safe)
+        # (1 - cos ωt)/ω² = 2 sin²(ωt/2)/ω², free of cancellation for small ωt
+        one_minus_cos = np.where(rigid, 0.5 * times**2, 2 * np.sin(0.5 * phase) ** 2 / safe**2)
+        return cos, sin_over, -omega * sin, one_minus_cos
+
+    def transitions(self, times) -> np.ndarray:
+        times = np.asarray(times, dtype=float).reshape(-1)
+        cos, sin_over, minus_omega_sin, _ = self._blocks(times)
+        m = self.m
+        out = np.zeros((len(times), self.n, self.n))
+        i = np.arange(m)
+        out[:, i, i] = cos
+        out[:, i, m + i] = sin_over
+        out[:, m + i, i] = minus_omega_sin
+        out[:, m + i, m + i] = cos
+        return out
+
+    def arc_maps(self, levels, durations) -> np.ndarray:
+        durations = np.asarray(durations, dtype=float).reshape(-1)
+        levels = np.asarray(levels, dtype=float).reshape(-1)
+        cos, sin_over, minus_omega_sin, one_minus_cos = self._blocks(durations)
+        m, n = self.m, self.n
+        out = np.zeros((len(durations), n + 1, n + 1))
+        i = np.arange(m)
+        out[:, i, i] = cos
+        out[:, i, m + i] = sin_over
+        out[:, m + i, i] = minus_omega_sin
+        out[:, m + i, m + i] = cos
+        out[:, i, n] = one_minus_cos * self.beta * levels[:, None]  # ∫ e^{As} B ds u
+        out[:, m + i, n] = sin_over * self.beta * levels[:, None]
+        out[:, n, n] = 1.0
+        return out
+
+
+def make_dynamics(A, B) -> LinearDynamics:
+    """:class:`ModalDynamics` for a pair with the modal structure, else :class:`LinearDynamics`."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    n = A.shape[0]
+    if n % 2 == 0 and n > 0:
+        m = n // 2
+        lower = A[m:, :m]
+        modal = (
+            not np.any(A[:m, :m]) and np.array_equal(A[:m, m:], np.eye(m))
+            and not np.any(A[m:, m:]) and np.array_equal(lower, np.diag(np.diag(lower)))
+            and np.all(np.diag(lower) <= 0) and not np.any(B[:m])
+        )
+        if modal:
+            return ModalDynamics(A, B)
+    return LinearDynamics(A, B)

@@ -8,7 +8,6 @@ bang-bang time, spread evenly over the arcs.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from .control import BangBang
 
@@ -125,11 +124,8 @@ def _newton_distances(problem, guesses) -> np.ndarray:
     exact Jacobian cost one small matrix exponential per guess.
     """
     n = problem.n
-    generator = np.zeros((n + 1, n + 1))
-    generator[:n, :n] = problem.A
-    generator[:n, n] = problem.B
     steps = np.array([g.durations[0] for g in guesses])
-    maps = expm(generator[None, :, :] * steps[:, None, None])  # [[Φ(Δ), Γ(Δ)], [0, 1]]
+    maps = problem.dynamics.arc_maps(np.ones(len(steps)), steps)  # [[Φ(Δ), Γ(Δ)], [0, 1]]
     phi, gamma = maps[:, :n, :n], maps[:, :n, n]
     levels = np.array([g.levels for g in guesses])  # (K, N + 1): same count for every guess
     switches = levels.shape[1] - 1
@@ -163,14 +159,11 @@ def _zoh_columns(problem, horizon: float, cells: int):
     from .dynamics import sample_powers
 
     n = problem.n
-    generator = np.zeros((n + 1, n + 1))
-    generator[:n, :n] = problem.A
-    generator[:n, n] = problem.B
-    step = expm(generator * (horizon / cells))
+    step = problem.dynamics.arc_maps([1.0], [horizon / cells])[0]
     phi, gamma = step[:n, :n], step[:n, n]
     # Φ^j Γ for j = 0 … N-1 by doubling; cell k acts through Φ^(N-1-k) Γ
     powers = sample_powers(phi[None], gamma[None], cells - 1)[0]
-    free = expm(problem.A * horizon) @ problem.x0
+    free = problem.dynamics.transitions([horizon])[0] @ problem.x0
     return powers[::-1].T, free
 
 

@@ -6,14 +6,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .dynamics import LinearDynamics
+from .dynamics import make_dynamics
 from .errors import InputError
 
 __all__ = ["TimeOptimalProblem", "controllability_margin"]
 
 #: Relative PBH margin below which (A, B) counts as uncontrollable.  The margin
-#: ``min_λ σ_min([A - λI, B]) / ‖[A B]‖`` over the eigenvalues λ of A estimates the relative
-#: distance to the nearest uncontrollable pair (Eising 1984).  Below 1e-9 the pair is
+#: ``min_λ σ_min([A - λI, B]) / ‖[A B]‖`` over the eigenvalues λ of A, after balancing by a
+#: diagonal similarity, estimates the relative distance to the nearest uncontrollable pair
+#: (Eising 1984).  Below 1e-9 the pair is
 #: uncontrollable within a relative perturbation of 1e-9 — far below any model's accuracy, and
 #: the time-optimal control of such a pair cannot be computed reliably in double precision.
 CONTROLLABILITY_TOL = 1e-9
@@ -36,15 +37,26 @@ def _matrix(value, name: str, shape: tuple[int, ...] | None = None) -> np.ndarra
 def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
     """Relative Popov–Belevitch–Hautus margin of ``(A, B)``.
 
-    Returns ``min_λ σ_min([A - λI, B]) / ‖[A B]‖₂`` over the eigenvalues ``λ`` of ``A``: zero for
+    Returns ``min_λ σ_min([A - λI, B]) / ‖[A B]‖₂`` over the eigenvalues ``λ`` of ``A``, for
+    the pair balanced by a diagonal similarity (which preserves controllability): zero for
     an uncontrollable pair, of order one for a well controllable one.
 
     References
     ----------
     R. Eising, "Between controllable and uncontrollable", Systems & Control Letters 4 (1984).
     """
+    from scipy.linalg import matrix_balance
+
     n = A.shape[0]
     B = B.reshape(n, -1)
+    # a diagonal similarity changes no controllability property, but removes the scale
+    # artefact of coordinates like [η, η'] whose rows differ by ω² (flexible structures)
+    stacked = np.zeros((n + B.shape[1], n + B.shape[1]))
+    stacked[:n, :n], stacked[:n, n:] = A, B
+    _, (scale_vector, _) = matrix_balance(stacked, permute=False, separate=True)
+    T = scale_vector[:n]
+    A = A * T[None, :] / T[:, None]
+    B = B * scale_vector[n:][None, :] / T[:, None]
     scale = np.linalg.norm(np.hstack([A, B]), 2)
     if scale == 0.0:
         return 0.0
@@ -139,7 +151,7 @@ class TimeOptimalProblem:
                 f"{CONTROLLABILITY_TOL:.0e}): some states cannot be steered by the input;"
                 " remove them or change `B`"
             )
-        self.dynamics = LinearDynamics(A, B)
+        self.dynamics = make_dynamics(A, B)
         self.umax = umax
         self.umin = umin
         self.n = n

@@ -12,7 +12,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
 from .control import BangBang
 from .dynamics import sample_powers
@@ -120,8 +119,8 @@ def residual_vibration(model, control: BangBang, parameter: str, values: Sequenc
         nodes, _ = dyn.propagate(problem.x0, control.levels, control.durations)
         x_final = nodes[-1]
         window, count = _window(problem.A, control.final_time)
-        step = expm(problem.A * (window / count))
-        free = sample_powers(step[None], (x_final - problem.xf)[None], count)[0]
+        step = dyn.transitions([window / count])
+        free = sample_powers(step, (x_final - problem.xf)[None], count)[0]
         amplitude = {problem.state_names[i]: float(np.max(np.abs(free[:, i])))
                      for i in model.positions}
         energy = None
@@ -152,10 +151,5 @@ def response(model, control: BangBang, parameters: Mapping[str, float], t_end: f
     edges = np.append(control.edges, t_end) if t_end > control.final_time else control.edges
     levels = levels[: len(edges) - 1]
     t = np.linspace(0.0, t_end, count + 1)
-    index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(levels) - 1)
     nodes, _ = problem.dynamics.propagate(problem.x0, levels, np.diff(edges))
-    tau = t - edges[index]
-    augmented = problem.dynamics._augmented(levels[index], tau)
-    starts = np.hstack([nodes[index], np.ones((len(t), 1))])
-    x = np.einsum("kab,kb->ka", expm(augmented), starts)[:, :-1]
-    return t, x
+    return t, problem.dynamics.states_at(nodes, levels, edges, t)

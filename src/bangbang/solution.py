@@ -8,7 +8,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import expm
 
 from .certificate import Certificate, certify
 from .control import BangBang
@@ -124,14 +123,10 @@ class Solution:
 
     def state(self, t) -> np.ndarray:
         """Exact state ``x(t)`` (shape ``t.shape + (n,)``), by the matrix exponential."""
-        t, index = self._arc_index(t)
+        t, _ = self._arc_index(t)
         dyn = self.problem.dynamics
         nodes, _ = dyn.propagate(self.problem.x0, self.levels, self.control.durations)
-        tau = (t - self.control.edges[index]).reshape(-1)
-        flat = index.reshape(-1)
-        augmented = dyn._augmented(self.levels[flat], tau)
-        starts = np.hstack([nodes[flat], np.ones((len(flat), 1))])
-        values = np.einsum("kab,kb->ka", expm(augmented), starts)[:, :-1]
+        values = dyn.states_at(nodes, self.levels, self.control.edges, t)
         return values.reshape((*t.shape, dyn.n))
 
     def output(self, t) -> np.ndarray:

@@ -2,18 +2,20 @@
 
 >>> from bangbang import models
 >>> models.names()
-['two-mass-spring']
+['two-mass-spring', 'hub-appendages']
 """
 
 from __future__ import annotations
 
 from ..errors import InputError
+from .hub_appendages import hub_appendages
+from .hub_appendages import model as _hub_appendages_model
 from .two_mass_spring import model as _two_mass_spring_model
 from .two_mass_spring import two_mass_spring
 
-__all__ = ["get", "names", "two_mass_spring"]
+__all__ = ["get", "hub_appendages", "names", "two_mass_spring"]
 
-_REGISTRY = {"two-mass-spring": _two_mass_spring_model}
+_REGISTRY = {"two-mass-spring": _two_mass_spring_model, "hub-appendages": _hub_appendages_model}
 
 
 def names() -> list[str]:
