@@ -62,7 +62,7 @@ class Certificate:
     boundary_residual : float
         ``‖x(tf) - xf‖₂``.
     samples_per_arc : int
-        Grid size used on each arc.
+        Largest grid size used on an arc.
     """
 
     passed: bool
@@ -95,14 +95,12 @@ class Certificate:
         }
 
 
-def _samples_per_arc(A: np.ndarray, durations: np.ndarray) -> int:
-    # resolve the fastest oscillation of φ with ≥ 16 points per period on the longest arc
+def _samples_per_arc(A: np.ndarray, durations: np.ndarray) -> np.ndarray:
+    """Grid size of each arc: 16 points per period of the fastest mode, 64 … 2^14, powers of 2."""
     rate = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
-    needed = 16 * float(np.max(durations)) * rate / (2 * np.pi)
-    count = 64
-    while count < needed and count < 2**14:
-        count *= 2
-    return count
+    needed = 16 * np.asarray(durations) * rate / (2 * np.pi)
+    exponent = np.ceil(np.log2(np.maximum(needed, 1.0)))
+    return (2 ** np.clip(exponent, 6, 14)).astype(int)
 
 
 def certify(problem, levels, switch_times, final_time: float) -> Certificate:
@@ -172,45 +170,56 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             "states: λ(0) is not unique and the certificate is not conclusive"
         )
 
-    # the grid: states and co-states on count + 1 points per arc
-    count = _samples_per_arc(A, durations)
+    # the grid: states and co-states on count_k + 1 points in arc k, arcs of equal count
+    # sampled together (a flexible structure has arcs of seconds next to arcs of milliseconds)
+    counts = _samples_per_arc(A, durations)
     costate_nodes = transitions[:-1] @ costate0
-    costates = dyn.sample_costates(costate_nodes, durations, count)
-    states = dyn.sample_arcs(nodes, levels, durations, count)
-    phi = costates @ B  # (arcs, count + 1)
-    drift = states @ A.T + levels[:, None, None] * B
-    work = np.sum(costates * drift, axis=-1)
-    hamiltonian = 1.0 + work
-    scale = float(np.max(np.abs(phi)))
+    expected = np.where(levels == problem.umax, -1.0, 1.0)  # φ < 0 selects umax
+    groups = []
+    for count in np.unique(counts):
+        arcs = np.flatnonzero(counts == count)
+        count = int(count)
+        costates = dyn.sample_costates(costate_nodes[arcs], durations[arcs], count)
+        states = dyn.sample_arcs(nodes[arcs], levels[arcs], durations[arcs], count)
+        work = np.sum(costates * (states @ A.T + levels[arcs, None, None] * B), axis=-1)
+        times = edges[arcs, None] + durations[arcs, None] * (np.arange(count + 1) / count)
+        groups.append((arcs, count, times, costates @ B, work, states, costates))
+    scale = max(float(np.max(np.abs(g[3]))) for g in groups)
     if not scale > 0:
         scale = 1.0
         reasons.append("the switching function vanishes identically (singular arc)")
-    max_abs_h = float(np.max(np.abs(hamiltonian)))
-    if max_abs_h > HAMILTONIAN_TOL * max(1.0, float(np.max(np.abs(work)))):
+    max_abs_h = max(float(np.max(np.abs(1.0 + g[4]))) for g in groups)
+    work_scale = max(float(np.max(np.abs(g[4]))) for g in groups)
+    if max_abs_h > HAMILTONIAN_TOL * max(1.0, work_scale):
         reasons.append(f"H is not identically zero (max |H| = {max_abs_h:.1e})")
 
-    # sign: φ < 0 selects umax, φ > 0 selects umin
-    expected = np.where(levels == problem.umax, -1.0, 1.0)
-    signed = expected[:, None] * phi / scale
-    interior = signed[:, 1:-1]
-    trim = max(1, int(_MARGIN_TRIM * count))
-    sign_margin = float(np.min(signed[:, trim : count + 1 - trim]))
-    times = edges[:-1, None] + durations[:, None] * (np.arange(count + 1) / count)[None, :]
-    bad = interior < -TOUCH_TOL
-    for k in np.flatnonzero(np.any(bad, axis=1)):
-        where = times[k, 1:-1][bad[k]]
-        reasons.append(
-            f"φ has the wrong sign on arc {k + 1} for t in [{where.min():.6g}, {where.max():.6g}]"
-            f" (level {levels[k]:g}): extra switches are needed there"
-        )
-    # touches: a small local minimum of s·φ between grid points may hide a double zero
-    touches = _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, scale)
-    for k, t_touch, value in touches:
-        if not np.any(bad[k]):
+    sign_margin = np.inf
+    touches = []
+    for arcs, count, times, phi, *_ in groups:
+        signed = expected[arcs, None] * phi / scale
+        trim = max(1, int(_MARGIN_TRIM * count))
+        sign_margin = min(sign_margin, float(np.min(signed[:, trim : count + 1 - trim])))
+        interior = signed[:, 1:-1]
+        bad = interior < -TOUCH_TOL
+        for row in np.flatnonzero(np.any(bad, axis=1)):
+            where = times[row, 1:-1][bad[row]]
             reasons.append(
-                f"φ touches or crosses zero at t = {t_touch:.6g} inside arc {k + 1} "
-                f"(s·φ/max|φ| = {value:.1e}): the control is not strictly bang-bang there"
+                f"φ has the wrong sign on arc {arcs[row] + 1} for t in [{where.min():.6g}, "
+                f"{where.max():.6g}] (level {levels[arcs[row]]:g}): extra switches are needed "
+                "there"
             )
+        # a small local minimum of s·φ between grid points may hide a double zero
+        left, mid, right = interior[:, :-2], interior[:, 1:-1], interior[:, 2:]
+        suspects = np.argwhere((mid <= left) & (mid <= right) & (mid < 1e-2))
+        suspects = [(row, j) for row, j in suspects if not np.any(bad[row])]
+        if suspects:
+            touches += _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times,
+                                       scale, suspects)
+    for k, t_touch, value in touches:
+        reasons.append(
+            f"φ touches or crosses zero at t = {t_touch:.6g} inside arc {k + 1} "
+            f"(s·φ/max|φ| = {value:.1e}): the control is not strictly bang-bang there"
+        )
 
     # simple zeros at the switches: φ' = -Bᵀ Aᵀ λ, crossing in the direction of the flip
     slopes = -(costate_nodes[1:] @ A) @ B
@@ -247,31 +256,36 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         max_abs_hamiltonian=max_abs_h,
         costate_residual=costate_residual,
         boundary_residual=boundary_residual,
-        samples_per_arc=count,
+        samples_per_arc=int(np.max(counts)),
         statement=statement,
-        grid={"t": times, "phi": phi, "H": hamiltonian, "x": states, "lambda": costates},
+        grid=_stitch(groups, len(durations)),
     )
 
 
-def _refine_touches(dyn, costate_nodes, B, expected, edges, interior, times, scale):
+def _stitch(groups, arcs: int) -> dict:
+    """The grid values of all groups, arc after arc (for plots)."""
+    order = np.argsort(np.concatenate([g[0] for g in groups]))
+    def flat(index):
+        pieces = [row for g in groups for row in g[index]]
+        return np.concatenate([pieces[k] for k in order])
+    return {"t": flat(2), "phi": flat(3), "H": 1.0 + flat(4), "x": flat(5), "lambda": flat(6)}
+
+
+def _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times, scale, suspects):
     """Minimise ``s·φ`` near small interior local minima of the grid values."""
-    found = []
-    left, mid, right = interior[:, :-2], interior[:, 1:-1], interior[:, 2:]
-    candidates = np.argwhere((mid <= left) & (mid <= right) & (mid < 1e-2))
-    if len(candidates) == 0:
-        return found
     from scipy.optimize import minimize_scalar  # only when needed: it is slow to import
 
-    for k, j in candidates[:50]:
-        start = edges[k]
-        t_lo, t_hi = times[k, j + 1], times[k, j + 3]
+    found = []
+    for row, j in suspects[:50]:
+        k = int(arcs[row])
+        t_lo, t_hi = times[row, j + 1], times[row, j + 3]
 
-        def signed_phi(t, k=k, start=start):
-            lam = dyn.costate_transition([t - start])[0] @ costate_nodes[k]
+        def signed_phi(t, k=k):
+            lam = dyn.costate_transition([t - edges[k]])[0] @ costate_nodes[k]
             return expected[k] * float(lam @ B) / scale
 
         best = minimize_scalar(signed_phi, bounds=(t_lo, t_hi), method="bounded",
                                options={"xatol": 1e-12 * max(1.0, t_hi)})
         if best.fun < TOUCH_TOL:
-            found.append((int(k), float(best.x), float(best.fun)))
+            found.append((k, float(best.x), float(best.fun)))
     return found

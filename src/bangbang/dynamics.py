@@ -130,8 +130,13 @@ class LinearDynamics:
             nodes[k + 1] = v[:-1]
         return nodes, maps
 
-    def sample_arcs(self, nodes, levels, durations, count: int):
+    def sample_arcs(self, starts, levels, durations, count: int):
         """States on a uniform grid of ``count + 1`` points inside every arc.
+
+        Parameters
+        ----------
+        starts : ndarray, shape (k, n)
+            The state at the start of each arc.
 
         Returns
         -------
@@ -139,7 +144,7 @@ class LinearDynamics:
         """
         durations = np.asarray(durations, dtype=float)
         steps = self.arc_maps(levels, durations / count)
-        starts = np.hstack([nodes[:-1], np.ones((len(durations), 1))])
+        starts = np.hstack([np.asarray(starts, dtype=float), np.ones((len(durations), 1))])
         return sample_powers(steps, starts, count)[:, :, : self.n]
 
     def sample_costates(self, costate_nodes, durations, count: int):
