@@ -261,3 +261,41 @@ def test_closed_stdout_is_not_a_traceback(tmp_path):
     result = subprocess.run(["bash", "-c", command], capture_output=True, text=True,
                             check=False)
     assert "Traceback" not in result.stderr and (tmp_path / "p.png").exists()
+
+
+def test_modes_command(capsys):
+    code, out, _ = run(capsys, "modes", "hub-appendages", "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and len(data["frequencies"]) == 11 and data["frequencies"][0] == 0.0
+    assert all(b >= 0 for b in data["participation"])
+    code, out, _ = run(capsys, "modes", "hub-appendages")
+    assert code == 0 and "Table 5" in out and "ω_i" in out
+
+
+def test_designs_command_table6(capsys, tmp_path):
+    code, out, _ = run(capsys, "designs", "hub-appendages", "--plot", str(tmp_path / "f9.png"))
+    assert code == 0 and "N = 2" in out and (tmp_path / "f9.png").exists()
+
+
+def test_solve_hub_with_modes(capsys):
+    code, out, _ = run(capsys, "solve", "hub-appendages", "--modes", "2", "--json", "-")
+    data = json.loads(out)
+    assert code == 0 and data["modes"] == 2 and len(data["switch_times"]) == 5
+    assert data["switch_rule_2N_plus_1"] is True and data["evaluation"]["residual_energy"] < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["solve", "hub-appendages", "--modes", "11"], "`modes` must be in 0 … 10"),
+        (["solve", "hub-appendages", "--param", "L=-1"], "`L` must be positive"),
+        (["solve", "hub-appendages", "--assumed-modes", "0"], "`assumed_modes` must be"),
+        (["solve", "two-mass-spring", "--modes", "2"], "apply to hub-appendages"),
+        (["modes", "two-mass-spring"], "needs a flexible model"),
+        (["designs", "hub-appendages", "--modes", "0,x"], "comma-separated integers"),
+        (["designs", "hub-appendages", "--modes", "12"], "`modes` must be in 0 … 10"),
+    ],
+)
+def test_bad_flexible_input(capsys, argv, match):
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and match in err and err.count("\n") == 1

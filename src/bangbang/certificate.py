@@ -77,6 +77,8 @@ class Certificate:
     samples_per_arc: int = 0
     statement: str = ""
     grid: dict = field(default_factory=dict, repr=False)
+    #: ``(arc index, first, last)`` time spans where φ has the wrong sign (or touches zero)
+    violations: list = field(default_factory=list, repr=False)
 
     def to_dict(self) -> dict:
         """JSON-ready fields (DESIGN.md §3)."""
@@ -195,6 +197,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
 
     sign_margin = np.inf
     touches = []
+    violations = []  # (arc, first, last) where φ has the wrong sign: switches are missing
     for arcs, count, times, phi, *_ in groups:
         signed = expected[arcs, None] * phi / scale
         trim = max(1, int(_MARGIN_TRIM * count))
@@ -203,6 +206,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         bad = interior < -TOUCH_TOL
         for row in np.flatnonzero(np.any(bad, axis=1)):
             where = times[row, 1:-1][bad[row]]
+            violations.append((int(arcs[row]), float(where.min()), float(where.max())))
             reasons.append(
                 f"φ has the wrong sign on arc {arcs[row] + 1} for t in [{where.min():.6g}, "
                 f"{where.max():.6g}] (level {levels[arcs[row]]:g}): extra switches are needed "
@@ -216,6 +220,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             touches += _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times,
                                        scale, suspects)
     for k, t_touch, value in touches:
+        violations.append((k, t_touch, t_touch))
         reasons.append(
             f"φ touches or crosses zero at t = {t_touch:.6g} inside arc {k + 1} "
             f"(s·φ/max|φ| = {value:.1e}): the control is not strictly bang-bang there"
@@ -259,6 +264,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         samples_per_arc=int(np.max(counts)),
         statement=statement,
         grid=_stitch(groups, len(durations)),
+        violations=violations,
     )
 
 

@@ -86,6 +86,11 @@ def _solve(args) -> int:
 
     overrides = dict(_parse_param(p) for p in args.param)
     model, file_guess, file_robust = _load_target(args.model)
+    flexible = hasattr(model, "modal")
+    if (args.modes is not None or args.assumed_modes is not None) and not flexible:
+        raise InputError(f"`--modes`/`--assumed-modes` apply to hub-appendages, not {model.name}")
+    if flexible:
+        return _solve_flexible(model, overrides, args)
     problem = model.problem(overrides)
     robust = dict(file_robust or {})
     if args.robust is not None:
@@ -216,6 +221,163 @@ def _residual_table(report) -> str:
     return "\n".join(lines)
 
 
+def _settings(args) -> dict:
+    return {"jacobian": args.jacobian, "step": args.step, "tol": args.tol,
+            "max_iter": args.max_iter, "fd_step": args.fd_step}
+
+
+def _solve_flexible(model, overrides, args) -> int:
+    """hub-appendages: continuation over the modes (or one solve with --init lp/heuristic)."""
+    from .flexible import design_sequence
+    from .solution import solve
+
+    if args.robust is not None or args.robust_order is not None:
+        raise InputError("`--robust` is not available for hub-appendages (no symbolic model)")
+    assumed = 10 if args.assumed_modes is None else args.assumed_modes
+    modes = 2 if args.modes is None else args.modes
+    values = model.values(overrides)
+    model.problem(values, modes=modes, assumed_modes=assumed)  # validates modes early
+    for path, option in ((args.json, "--json"), (args.plot, "--plot")):
+        if path not in (None, "-"):
+            _check_writable(path, option)
+    if args.init in ("lp", "heuristic"):
+        problem = model.problem(values, modes=modes, assumed_modes=assumed)
+        solution = solve(problem, init=args.init, **_settings(args))
+    else:
+        designs = design_sequence(model, values, max_modes=modes, assumed_modes=assumed,
+                                  **_settings(args))
+        solution = designs[-1]["solution"]
+    evaluation = model.evaluate(solution.control, values, assumed)
+    data = solution.to_dict()
+    data.update({"modes": solution.problem.modes, "assumed_modes": assumed,
+                 "evaluation": evaluation,
+                 "switch_rule_2N_plus_1": len(solution.switch_times) == 2 * modes + 1})
+    import json
+
+    text = json.dumps(data, indent=2) + "\n"
+    if args.json not in (None, "-"):
+        from .io import write_atomic
+
+        write_atomic(args.json, text)
+    if args.plot is not None:
+        solution.plot(args.plot)
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        print(solution.summary())
+        print(f"  evaluated on rigid + {assumed} modes: residual energy "
+              f"{evaluation['residual_energy']:.3e} J, attitude error "
+              f"{evaluation['attitude_error_deg']:.2e}°, largest after tf "
+              f"{evaluation['max_attitude_error_after_tf_deg']:.2e}°")
+    return EXIT_OK if solution.success else EXIT_FAILED
+
+
+def _modes(args) -> int:
+    from . import models
+
+    model = models.get(args.model)
+    if not hasattr(model, "modal"):
+        raise InputError(f"`modes` needs a flexible model (hub-appendages), not {args.model}")
+    values = model.values(dict(_parse_param(p) for p in args.param))
+    assumed = args.assumed_modes
+    model.problem(values, modes=0, assumed_modes=assumed)  # validates
+    data = model.modal(values, assumed)
+    report = {"model": model.name, "parameters": values, "assumed_modes": assumed,
+              "frequencies": data["frequencies"].tolist(),
+              "participation": data["participation"].tolist(),
+              "total_inertia": data["inertia"]}
+    import json
+
+    text = json.dumps(report, indent=2) + "\n"
+    if args.json not in (None, "-"):
+        from .io import write_atomic
+
+        _check_writable(args.json, "--json")
+        write_atomic(args.json, text)
+    if args.json == "-":
+        sys.stdout.write(text)
+        return EXIT_OK
+    from .models.hub_appendages import UNITS
+
+    print(f"{model.name}: data (Table 4; our defaults, see the docs)")
+    for key, value in values.items():
+        print(f"  {key:<8} {value:>10g} {UNITS.get(key, '')}")
+    print(f"  total inertia about the hub axis: {data['inertia']:.6g} kg·m²")
+    print(f"modal quantities (Table 5), {assumed} assumed modes")
+    print(f"  {'i':>3} {'ω_i [rad/s]':>14} {'β_i':>12}")
+    for i, (w, b) in enumerate(zip(data["frequencies"], data["participation"], strict=True)):
+        print(f"  {i:>3} {w:>14.6f} {b:>12.6f}")
+    return EXIT_OK
+
+
+def _designs(args) -> int:
+    from . import models
+    from .flexible import design_sequence
+
+    model = models.get(args.model)
+    if not hasattr(model, "modal"):
+        raise InputError(f"`designs` needs a flexible model (hub-appendages), not {args.model}")
+    values = model.values(dict(_parse_param(p) for p in args.param))
+    try:
+        wanted = sorted({int(v) for v in args.modes.split(",") if v.strip()})
+    except ValueError:
+        raise InputError(f"`--modes` must be comma-separated integers, got {args.modes!r}") from None
+    if not wanted:
+        raise InputError("`--modes` needs at least one mode count")
+    model.problem(values, modes=wanted[-1], assumed_modes=args.assumed_modes)  # validates
+    for path, option in ((args.json, "--json"), (args.plot, "--plot")):
+        if path not in (None, "-"):
+            _check_writable(path, option)
+    designs = design_sequence(model, values, max_modes=wanted[-1],
+                              assumed_modes=args.assumed_modes)
+    chosen = [d for d in designs if d["modes"] in wanted]
+    report = {"model": model.name, "parameters": values, "assumed_modes": args.assumed_modes,
+              "designs": [{"modes": d["modes"], "success": d["solution"].success,
+                           "switch_times": d["solution"].switch_times.tolist(),
+                           "final_time": d["solution"].final_time,
+                           "levels": d["solution"].levels.tolist(),
+                           "certificate": (d["solution"].certificate.to_dict()
+                                           if d["solution"].certificate else None),
+                           "message": d["solution"].message,
+                           "evaluation": d["evaluation"], "seconds": d["seconds"]}
+                          for d in chosen]}
+    import json
+
+    text = json.dumps(report, indent=2) + "\n"
+    if args.json not in (None, "-"):
+        from .io import write_atomic
+
+        write_atomic(args.json, text)
+    if args.plot is not None:
+        from .plotting import plot_slews
+
+        plot_slews(model, values, chosen, args.assumed_modes, args.plot)
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        print(_designs_table(report))
+    return EXIT_OK if all(d["success"] for d in report["designs"]) and len(chosen) == len(
+        wanted) else EXIT_FAILED
+
+
+def _designs_table(report) -> str:
+    lines = [f"{report['model']}: time-optimal slews for rigid + N modes (Table 6), evaluated "
+             f"on rigid + {report['assumed_modes']} modes"]
+    for d in report["designs"]:
+        status = "certified" if d["success"] else "NOT certified"
+        ev = d["evaluation"]
+        lines.append(f"  N = {d['modes']}: tf = {d['final_time']:.6f} s, "
+                     f"{_count(len(d['switch_times']), 'switch')} ({status}); residual energy "
+                     f"{ev['residual_energy']:.3e} J, attitude error after tf up to "
+                     f"{ev['max_attitude_error_after_tf_deg']:.2e}°")
+        lines.append("    switch times " + ", ".join(f"{t:.6f}" for t in d["switch_times"]))
+    return "\n".join(lines)
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}" + ("" if number == 1 else "es" if noun.endswith("h") else "s")
+
+
 def _check_writable(path: str, option: str) -> None:
     folder = Path(path).parent
     if not folder.is_dir():
@@ -247,7 +409,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "TOML problem file. Exit 0 solved and certified, 1 not, 2 bad input.",
     )
     solve.add_argument("model", metavar="MODEL_OR_FILE",
-                       help="built-in model (two-mass-spring) or a .toml problem file")
+                       help="built-in model (two-mass-spring, hub-appendages) or a .toml file")
     solve.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                        help="override a parameter (repeatable; a later one wins)")
     solve.add_argument("--jacobian", choices=("exact", "fd"), default="exact",
@@ -271,9 +433,31 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="highest sensitivity order made to vanish (default 1)")
     solve.add_argument("--init", choices=("auto", "heuristic", "lp"), default="auto",
                        help="where the structure comes from without a guess (default auto)")
+    solve.add_argument("--modes", type=int, metavar="N",
+                       help="hub-appendages: flexible modes in the design model (default 2)")
+    solve.add_argument("--assumed-modes", type=int, metavar="M",
+                       help="hub-appendages: modes of the evaluation model (default 10)")
     solve.add_argument("--json", metavar="PATH|-", help="write the solution JSON ('-': stdout)")
     solve.add_argument("--plot", metavar="PATH", help="save the states/control figure (PNG)")
     solve.set_defaults(handler=_solve)
+
+    modes = commands.add_parser("modes", help="modal data of a flexible model (Tables 4, 5)")
+    modes.add_argument("model", metavar="MODEL")
+    modes.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    modes.add_argument("--assumed-modes", type=int, default=10, metavar="M")
+    modes.add_argument("--json", metavar="PATH|-")
+    modes.set_defaults(handler=_modes)
+
+    designs = commands.add_parser(
+        "designs", help="slews for rigid + N modes, evaluated on the full model (Table 6)")
+    designs.add_argument("model", metavar="MODEL")
+    designs.add_argument("--modes", default="0,1,2", metavar="N,N,...",
+                         help="mode counts to design for (default 0,1,2)")
+    designs.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    designs.add_argument("--assumed-modes", type=int, default=10, metavar="M")
+    designs.add_argument("--json", metavar="PATH|-")
+    designs.add_argument("--plot", metavar="PATH", help="hub attitude of every design (Fig. 9)")
+    designs.set_defaults(handler=_designs)
 
     residual = commands.add_parser(
         "residual", help="residual vibration of a control over a parameter range",

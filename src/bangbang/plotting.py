@@ -201,3 +201,40 @@ def _save(fig, path):
     fig.savefig(buffer, dpi=110, format=Path(path).suffix.lstrip(".") or "png")
     write_atomic(path, buffer.getvalue())
     _pyplot().close(fig)
+
+
+def plot_slews(model, values, designs, assumed_modes: int, path=None):
+    """Hub attitude under each design, on the full model, during and after the slew (Fig. 9).
+
+    Top: the whole maneuver; bottom: the attitude error after ``tf`` (residual vibration).
+    """
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), layout="constrained")
+    full = model.problem(values, modes=assumed_modes, assumed_modes=assumed_modes)
+    theta_f = values["theta_f"]
+    t_end = 1.25 * max(d["solution"].final_time for d in designs)
+    for k, d in enumerate(designs):
+        control = d["solution"].control
+        levels = np.append(control.levels, 0.0)
+        edges = np.append(control.edges, t_end)
+        nodes, _ = full.dynamics.propagate(full.x0, levels, np.diff(edges))
+        t = np.linspace(0.0, t_end, 6001)
+        x = full.dynamics.states_at(nodes, levels, edges, t)
+        theta = x @ full.output_matrix[0]
+        label = f"u{k + 1}: rigid + {d['modes']} modes (tf = {control.final_time:.4f} s)"
+        top.plot(t, theta, label=label, color=f"C{k}")
+        after = t >= control.final_time
+        bottom.plot(t[after], theta[after] - theta_f, label=label, color=f"C{k}")
+    top.axhline(theta_f, color="0.7", linewidth=0.7)
+    top.set_ylabel("hub attitude θ [deg]")
+    top.set_title(f"hub attitude on the rigid + {assumed_modes} mode model (Fig. 9)")
+    top.legend(fontsize="small")
+    bottom.set_xlabel("time [s]")
+    bottom.set_ylabel("θ − θf after tf [deg]")
+    bottom.set_title("residual attitude error after the maneuver")
+    bottom.legend(fontsize="small")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    if path is not None:
+        _save(fig, path)
+    return fig

@@ -163,24 +163,38 @@ def shoot(
             f"switch_times={z[:-1].tolist()}, final_time={z[-1]}"
         )
 
-    F, J, evaluations = _evaluate(problem, levels, z, jacobian, fd_step)
+    def residual(trial, want_jacobian):
+        method = jacobian if want_jacobian else ("exact" if jacobian == "exact" else None)
+        return _evaluate(problem, levels, trial, method, fd_step)
+
+    def complete_jacobian(trial, F):
+        _, J, used = _evaluate(problem, levels, trial, "fd", fd_step, residual=F)
+        return J, used
+
+    outcome = _damped_newton(residual, complete_jacobian, z, len(z), step=step, tol=tol,
+                             max_iter=max_iter, what="‖x(tf) - xf‖", levels=levels)
+    z, status, message, iterations, norm, history, evaluations = outcome
+    return ShootingResult(
+        converged=status == CONVERGED, status=status, message=message, levels=levels,
+        switch_times=z[:-1].copy(), final_time=float(z[-1]), iterations=iterations,
+        residual_norm=norm, history=history, evaluations=evaluations, jacobian=jacobian,
+    )
+
+
+def _damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_iter,
+                   what: str, levels):
+    """Damped Newton with the safeguards of :func:`shoot`.
+
+    ``z[:edges]`` are ``(t_1, …, t_N, tf)`` and must stay ordered in ``(0, tf)``; any further
+    entries (co-states) are free.  ``residual(z, want_jacobian)`` returns ``(F, J or None,
+    evaluations)``; ``complete_jacobian(z, F)`` supplies ``J`` when the residual did not.
+    """
+    F, J, evaluations = residual(z, True)
     norm = float(np.linalg.norm(F))
     history = [norm]
 
-    def result(status, message, iterations):
-        return ShootingResult(
-            converged=status == CONVERGED,
-            status=status,
-            message=message,
-            levels=levels,
-            switch_times=z[:-1].copy(),
-            final_time=float(z[-1]),
-            iterations=iterations,
-            residual_norm=norm,
-            history=history,
-            evaluations=evaluations,
-            jacobian=jacobian,
-        )
+    def times_ordered(trial):
+        return np.all(np.diff(np.concatenate([[0.0], trial[:edges]])) > 0)
 
     for iteration in range(int(max_iter) + 1):
         if norm <= tol:
@@ -188,33 +202,29 @@ def shoot(
             # take the residual from `tol` down to the rounding floor at almost no cost
             for _ in range(_POLISH_STEPS):
                 trial = z - np.linalg.lstsq(J, F, rcond=None)[0]
-                if np.any(np.diff(np.concatenate([[0.0], trial])) <= 0):
+                if not times_ordered(trial):
                     break
-                F_trial, _, used = _evaluate(problem, levels, trial, None, fd_step)
+                F_trial, _, used = residual(trial, False)
                 evaluations += used
                 norm_trial = float(np.linalg.norm(F_trial))
                 if not norm_trial < norm:
                     break
                 z, F, norm = trial, F_trial, norm_trial
                 history.append(norm)
-            return result(
-                CONVERGED, f"converged: ‖x(tf) - xf‖ = {norm:.1e} <= tol = {tol:.0e}", iteration
-            )
+            return (z, CONVERGED, f"converged: {what} = {norm:.1e} <= tol = {tol:.0e}",
+                    iteration, norm, history, evaluations)
         if iteration == max_iter:
             break
         U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
         if sigma[-1] <= _SINGULAR_RCOND * sigma[0]:
-            return result(
-                SINGULAR,
-                f"singular Jacobian (σ_min/σ_max = {sigma[-1] / sigma[0]:.1e}) at iteration "
-                f"{iteration}: switch times are merging or an arc is vanishing; try fewer "
-                "switches or another guess",
-                iteration,
-            )
+            return (z, SINGULAR,
+                    f"singular Jacobian (σ_min/σ_max = {sigma[-1] / sigma[0]:.1e}) at iteration "
+                    f"{iteration}: switch times are merging or an arc is vanishing; try fewer "
+                    "switches or another guess", iteration, norm, history, evaluations)
         delta = -(Vt.T @ ((U.T @ F) / sigma))
         # fraction to the boundary: every arc keeps at least (1 - _MAX_SHRINK) of its length
-        arcs = np.diff(np.concatenate([[0.0], z]))
-        arc_change = np.diff(np.concatenate([[0.0], delta]))
+        arcs = np.diff(np.concatenate([[0.0], z[:edges]]))
+        arc_change = np.diff(np.concatenate([[0.0], delta[:edges]]))
         shrinking = arc_change < 0
         alpha = step
         if np.any(shrinking):
@@ -222,42 +232,99 @@ def shoot(
             alpha = min(alpha, float(np.min(limits)))
         for _ in range(_MAX_HALVINGS):
             trial = z + alpha * delta
-            # the exact Jacobian comes almost free with the residual; keep it for the next step
-            trial_method = "exact" if jacobian == "exact" else None
-            F_trial, J_trial, used = _evaluate(problem, levels, trial, trial_method, fd_step)
+            # an exact Jacobian comes almost free with the residual; keep it for the next step
+            F_trial, J_trial, used = residual(trial, False)
             evaluations += used
             norm_trial = float(np.linalg.norm(F_trial))
             if norm_trial < norm:
                 break
             alpha *= 0.5
         else:
-            return result(
-                NO_DECREASE,
-                f"no decrease of ‖x(tf) - xf‖ = {norm:.1e} along the Newton direction at "
-                f"iteration {iteration}: the switching structure (levels "
-                f"{levels.tolist()}) may be wrong or the guess too far; try another structure "
-                "or guess, or a looser `tol` if this is the rounding floor",
-                iteration,
-            )
+            return (z, NO_DECREASE,
+                    f"no decrease of {what} = {norm:.1e} along the Newton direction at "
+                    f"iteration {iteration}: the switching structure (levels "
+                    f"{np.asarray(levels).tolist()}) may be wrong or the guess too far; try "
+                    "another structure or guess, or a looser `tol` if this is the rounding floor",
+                    iteration, norm, history, evaluations)
         z = trial
-        arcs = np.diff(np.concatenate([[0.0], z]))
-        if np.min(arcs) < _VANISHED_ARC * z[-1]:
+        arcs = np.diff(np.concatenate([[0.0], z[:edges]]))
+        if np.min(arcs) < _VANISHED_ARC * z[edges - 1]:
             k = int(np.argmin(arcs))
-            return result(
-                ARC_VANISHED,
-                f"arc {k + 1} shrank to {arcs[k]:.1e} s: its switches merge, so the optimum has "
-                "fewer switches than this structure; remove two switches or try another guess",
-                iteration + 1,
-            )
+            return (z, ARC_VANISHED,
+                    f"arc {k + 1} shrank to {arcs[k]:.1e} s: its switches merge, so the optimum "
+                    "has fewer switches than this structure; remove two switches or try another "
+                    "guess", iteration + 1, norm_trial, history, evaluations)
         F, norm = F_trial, norm_trial
-        if jacobian == "fd":
-            _, J_trial, used = _evaluate(problem, levels, z, "fd", fd_step, residual=F)
+        if J_trial is None:
+            J_trial, used = complete_jacobian(z, F)
             evaluations += used
         J = J_trial
         history.append(norm)
-    return result(
-        MAX_ITERATIONS,
-        f"no convergence in {max_iter} iterations (‖x(tf) - xf‖ = {norm:.1e}); raise "
-        "`max_iter`, use step ρ = 1, or try another guess",
-        int(max_iter),
+    return (z, MAX_ITERATIONS,
+            f"no convergence in {max_iter} iterations ({what} = {norm:.1e}); raise "
+            "`max_iter`, use step ρ = 1, or try another guess", int(max_iter), norm, history,
+            evaluations)
+
+
+def shoot_extremal(
+    problem,
+    levels,
+    switch_times,
+    final_time: float,
+    costate0,
+    *,
+    step: float = 1.0,
+    tol: float = 1e-12,
+    max_iter: int = 100,
+) -> ShootingResult:
+    """Solve the combined state and co-state BVP (linear problems).
+
+    Unknowns ``(t_1 … t_N, tf, λ(0))``; equations ``x(tf) = xf`` (n), ``φ(t_i) = 0`` (N) and
+    ``H(tf) = 0`` (1): square for any number of switches, so it serves structures with more
+    switches than ``n - 1``, where the state BVP alone is under-determined (DESIGN.md §1).
+    The Jacobian is exact: ``∂φ(t_i)/∂t_i = φ'(t_i) = −Bᵀ Aᵀ λ(t_i)``,
+    ``∂φ(t_i)/∂λ(0) = Bᵀ Ψ(t_i)``, ``∂H/∂t_j = λ(tf)ᵀ A ∂x(tf)/∂t_j``, ``∂H/∂tf = 0``,
+    ``∂H/∂λ(0) = (A x(tf) + B u_{N+1})ᵀ Ψ(tf)``.
+
+    Returns
+    -------
+    ShootingResult
+        With ``costate0`` set; ``residual_norm`` is the norm of all equations.
+    """
+    dyn = problem.dynamics
+    A, B = dyn.A, dyn.B
+    levels = np.array(levels, dtype=float)
+    switches = len(levels) - 1
+    n = problem.n
+    z = np.concatenate([np.asarray(switch_times, dtype=float), [float(final_time)],
+                        np.asarray(costate0, dtype=float)])
+    if len(z) != switches + 1 + n:
+        raise InputError("`switch_times` and `costate0` do not match `levels` and the states")
+
+    def residual(trial, want_jacobian):
+        edges = np.concatenate([[0.0], trial[: switches + 1]])
+        lam0 = trial[switches + 1 :]
+        x_final, Jx = dyn.endpoint(problem.x0, levels, edges)
+        psi = dyn.costate_transition(edges[1:])  # at every switch and at tf
+        lam = psi @ lam0
+        f_final = A @ x_final + B * levels[-1]
+        G = np.concatenate([x_final - problem.xf, lam[:-1] @ B, [1.0 + lam[-1] @ f_final]])
+        J = np.zeros((n + switches + 1, switches + 1 + n))
+        J[:n, : switches + 1] = Jx
+        J[n : n + switches, :switches] = np.diag(-(lam[:-1] @ A) @ B)
+        J[n : n + switches, switches + 1 :] = B @ psi[:-1]
+        J[-1, :switches] = (lam[-1] @ A) @ Jx[:, :switches]
+        J[-1, switches + 1 :] = f_final @ psi[-1]
+        return G, J, 1
+
+    outcome = _damped_newton(residual, None, z, switches + 1, step=step, tol=tol,
+                             max_iter=max_iter, what="‖(x(tf) - xf, φ(t_i), H)‖",
+                             levels=levels)
+    z, status, message, iterations, norm, history, evaluations = outcome
+    result = ShootingResult(
+        converged=status == CONVERGED, status=status, message=message, levels=levels,
+        switch_times=z[:switches].copy(), final_time=float(z[switches]), iterations=iterations,
+        residual_norm=norm, history=history, evaluations=evaluations, jacobian="exact",
     )
+    result.costate0 = z[switches + 1 :].copy()
+    return result

@@ -1,0 +1,173 @@
+"""Slew designs for 'rigid + N flexible modes', by continuation in the number of modes.
+
+The paper (Section 4) designs for the rigid mode first and adds flexible modes one by one.
+Each new mode adds two conditions and so, by the counting principle, two switches.  The
+design for ``N`` modes starts from the one for ``N - 1``: one of its switches is split into
+three (``t - δ, t, t + δ`` with ``δ`` a fraction of the new mode's half period), trying the
+switches nearest to mid-maneuver first and ranking the candidates by the length of their first
+Newton step (affine invariant).  Every design is certified and then evaluated on the full
+model.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from .control import BangBang
+from .errors import InputError
+from .solution import Solution, solve
+
+__all__ = ["cancelling_pulses", "design_sequence", "split_switch"]
+
+#: δ = _SPLIT_FRACTION · π/ω_N: the new switches of the hub designs sit about 0.4 half
+#: periods of the new mode either side of the split one.
+_SPLIT_FRACTION = 0.4
+#: How many split candidates (nearest mid-maneuver first) are ranked by Newton step.
+_CANDIDATES = 5
+
+
+def split_switch(control: BangBang, index: int, delta: float) -> BangBang:
+    """Insert two switches at ``t_index ± δ`` (a pulse pair that does not change the levels).
+
+    ``[…, u_k | u_{k+1}, …]`` becomes ``[…, u_k | u_{k+1} | u_k | u_{k+1}, …]`` with switches
+    at ``t − δ, t, t + δ``; ``δ`` is capped at 40 % of the neighbouring arcs.
+    """
+    t = control.switch_times[index]
+    durations = control.durations
+    delta = min(delta, 0.4 * durations[index], 0.4 * durations[index + 1])
+    levels = list(control.levels)
+    levels[index + 1 : index + 1] = [levels[index + 1], levels[index]]
+    times = list(control.switch_times)
+    times[index : index + 1] = [t - delta, t, t + delta]
+    return BangBang(levels, times, control.final_time)
+
+
+def _newton_length(problem, guess: BangBang) -> float:
+    x, J = problem.dynamics.endpoint(problem.x0, guess.levels, guess.edges)
+    step = np.linalg.lstsq(J, problem.xf - x, rcond=None)[0]
+    return float(np.linalg.norm(step)) / guess.final_time
+
+
+def cancelling_pulses(problem, previous: BangBang, mode: int, umax: float, umin: float):
+    """Pulse pairs that cancel the residual vibration of ``mode`` left by ``previous``.
+
+    For ``η'' + ω²η = βu`` the complex amplitude ``a = η' + iωη`` at ``tf`` is
+    ``∫ e^{iω(tf - t)} β u dt``; a pulse of jump ``Δ`` on ``[s, s + w]`` adds
+    ``βΔ e^{iω(tf - s)} (1 - e^{-iωw}) / (iω)``.  Its modulus fixes ``w``, its phase fixes
+    ``s`` up to multiples of the period: one candidate per arc, at the admissible ``s`` nearest
+    the arc's middle.  The lower modes are disturbed by ``O(w)`` only, which Newton removes.
+    """
+    count = problem.modes + 1
+    x, _ = problem.dynamics.endpoint(problem.x0, previous.levels, previous.edges, False)
+    omega = float(problem.modal_data["frequencies"][mode])
+    beta = float(problem.modal_data["participation"][mode])
+    amplitude = x[count + mode] + 1j * omega * x[mode]
+    tf = previous.final_time
+    candidates = []
+    edges = previous.edges
+    for k, level in enumerate(previous.levels):
+        jump = (umin if level == umax else umax) - level
+        ratio = abs(omega * amplitude) / abs(2 * beta * jump)
+        if ratio >= 1:
+            continue
+        width = 2 / omega * math.asin(ratio)
+        # e^{iω(tf - s)} (1 - e^{-iωw}) = -iω a / (βΔ): solve for the phase of s
+        target = -1j * omega * amplitude / (beta * jump) / (1 - np.exp(-1j * omega * width))
+        base = tf - np.angle(target) / omega  # s ≡ base (mod 2π/ω)
+        period = 2 * math.pi / omega
+        start, end = edges[k] + 1e-3 * period, edges[k + 1] - width - 1e-3 * period
+        if end <= start:
+            continue
+        middle = 0.5 * (start + end)
+        s = base + period * round((middle - base) / period)
+        while s < start:
+            s += period
+        while s > end:
+            s -= period
+        if not start <= s <= end:
+            continue
+        levels = list(previous.levels)
+        times = list(previous.switch_times)
+        other = umin if level == umax else umax
+        levels[k + 1 : k + 1] = [other, level]
+        times[k:k] = [s, s + width]
+        candidates.append(BangBang(levels, times, tf))
+    return candidates
+
+
+def _continue(problem, previous: BangBang, omega: float, settings: dict) -> Solution | None:
+    mid = 0.5 * previous.final_time
+    order = np.argsort(np.abs(previous.switch_times - mid), kind="stable")[:_CANDIDATES]
+    delta = _SPLIT_FRACTION * math.pi / omega
+    candidates = cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
+    candidates += [split_switch(previous, int(i), delta) for i in order]
+    ranked = sorted(candidates, key=lambda g: _newton_length(problem, g))[:_CANDIDATES]
+    for attempt, guess in enumerate(ranked, start=1):
+        solution = solve(problem, guess, **settings)
+        if solution.success:
+            solution.init = {"method": "continuation", "from_modes": problem.modes - 1,
+                             "attempts": attempt}
+            return solution
+    return None
+
+
+def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
+                    max_modes: int = 2, assumed_modes: int = 10, **settings) -> list[dict]:
+    """Certified designs for rigid + 0, 1, …, ``max_modes`` modes, each evaluated on the full
+    model (rigid + ``assumed_modes`` modes).
+
+    Parameters
+    ----------
+    model : HubAppendagesModel
+    parameters : mapping, optional
+    max_modes : int
+    assumed_modes : int
+        Modes of the evaluation model (and the most a design can include).
+    **settings
+        Passed to :func:`bangbang.solve` (``jacobian``, ``tol``, …).
+
+    Returns
+    -------
+    list of dict
+        Per design: ``modes``, ``solution`` (Solution), ``evaluation`` (dict from
+        ``model.evaluate``), ``seconds`` (time of this design).  A design that fails is
+        returned with its failed solution and the sequence stops there.
+    """
+    values = model.values(parameters)
+    if isinstance(max_modes, bool) or int(max_modes) != max_modes:
+        raise InputError(f"`modes` must be an integer, got {max_modes!r}")
+    if not 0 <= int(max_modes) <= assumed_modes:
+        raise InputError(f"`modes` must be in 0 … {assumed_modes} (the assumed modes), "
+                         f"got {max_modes}")
+    designs = []
+    previous = None
+    for modes in range(int(max_modes) + 1):
+        started = time.perf_counter()
+        problem = model.problem(values, modes=modes, assumed_modes=assumed_modes)
+        if previous is None:  # the rigid design: the default guess is its exact structure
+            solution = solve(problem, **settings)
+        else:
+            omega = float(problem.modal_data["frequencies"][modes])
+            solution = _continue(problem, previous.control, omega, settings)
+            if solution is None:
+                # report the best failed attempt rather than fall back to a fine-grid LP,
+                # which takes minutes at this size
+                solution = solve(problem, split_switch(previous.control, int(np.argmin(
+                    np.abs(previous.switch_times - 0.5 * previous.final_time))),
+                    _SPLIT_FRACTION * math.pi / omega), **settings)
+                solution.message += (
+                    f" (continuation from {modes - 1} modes: no candidate structure with "
+                    f"{2 * modes + 1} switches was certified; the optimum may have more "
+                    "switches or arcs too short for double precision)"
+                )
+        evaluation = model.evaluate(solution.control, values, assumed_modes)
+        designs.append({"modes": modes, "solution": solution, "evaluation": evaluation,
+                        "seconds": time.perf_counter() - started})
+        if not solution.success:
+            break
+        previous = solution
+    return designs

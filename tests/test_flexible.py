@@ -1,0 +1,166 @@
+"""The hub with two appendages: modal data against an independent finite-element model,
+closed forms, the designs for rigid + N modes and their residual vibration."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import eigh
+
+import bangbang
+from bangbang import InputError
+from bangbang.flexible import design_sequence
+from bangbang.models.hub_appendages import clamped_free_roots, mode_shape
+
+MODEL = bangbang.models.get("hub-appendages")
+DEFAULTS = MODEL.values()
+
+
+def fe_frequencies(r=0.5, Jh=5.0, L=5.0, rho=0.5, EI=100.0, elements=80):
+    """Hub + two beams of Hermite-cubic Euler–Bernoulli elements, written independently."""
+    h = L / elements
+    g, gw = np.polynomial.legendre.leggauss(6)
+    size = 1 + 2 * elements
+    M = np.zeros((size, size))
+    K = np.zeros((size, size))
+    M[0, 0] = Jh + 2 * rho * ((r + L) ** 3 - r**3) / 3
+    for e in range(elements):
+        xi = 0.5 * (g + 1)
+        x, w = e * h + h * xi, 0.5 * gw * h
+        N = np.array([1 - 3 * xi**2 + 2 * xi**3, h * (xi - 2 * xi**2 + xi**3),
+                      3 * xi**2 - 2 * xi**3, h * (-(xi**2) + xi**3)])
+        N2 = np.array([-6 + 12 * xi, h * (-4 + 6 * xi), 6 - 12 * xi, h * (-2 + 6 * xi)]) / h**2
+        dofs = [2 * e - 1, 2 * e, 2 * e + 1, 2 * e + 2]  # node 0 is clamped to the hub
+        for a in range(4):
+            if dofs[a] < 1:
+                continue
+            M[0, dofs[a]] += 2 * rho * np.sum(w * (r + x) * N[a])
+            M[dofs[a], 0] = M[0, dofs[a]]
+            for b in range(4):
+                if dofs[b] >= 1:
+                    M[dofs[a], dofs[b]] += 2 * rho * np.sum(w * N[a] * N[b])
+                    K[dofs[a], dofs[b]] += 2 * EI * np.sum(w * N2[a] * N2[b])
+    return np.sqrt(np.maximum(eigh(K, M, eigvals_only=True), 0.0))
+
+
+def test_frequencies_agree_with_finite_elements():
+    ours = MODEL.modal(DEFAULTS, 10)["frequencies"]
+    fe = fe_frequencies()
+    np.testing.assert_allclose(ours[1:6], fe[1:6], rtol=1e-3)  # the issue asks for 0.1 %
+    assert ours[0] == 0.0
+
+
+@pytest.mark.parametrize("params", [{"Jh": 20.0}, {"EI": 50.0, "L": 4.0}, {"r": 0.0}])
+def test_frequencies_agree_with_finite_elements_for_other_data(params):
+    ours = MODEL.modal(MODEL.values(params), 10)["frequencies"]
+    structure = {k: v for k, v in {**DEFAULTS, **params}.items() if k in ("r", "Jh", "L", "rho", "EI")}
+    np.testing.assert_allclose(ours[1:6], fe_frequencies(**structure)[1:6], rtol=1e-3)
+
+
+def test_frequencies_converge_from_above_as_modes_are_added():
+    table = [MODEL.modal(DEFAULTS, m)["frequencies"][1:4] for m in (3, 5, 8, 12)]
+    for coarse, fine in zip(table, table[1:], strict=False):
+        assert np.all(fine <= coarse + 1e-9)  # Rayleigh–Ritz: upper bounds that decrease
+    assert np.all(np.abs(table[-1] - table[-2]) < np.abs(table[1] - table[0]))
+
+
+def test_a_clamped_hub_gives_the_cantilever_frequencies():
+    omega = MODEL.modal(MODEL.values({"Jh": 1e9}), 10)["frequencies"]
+    roots = np.array(clamped_free_roots(3))
+    cantilever = roots**2 / 5.0**2 * math.sqrt(100.0 / 0.5)  # (βL)²/L² sqrt(EI/ρ)
+    np.testing.assert_allclose(omega[1:4], cantilever, rtol=1e-6)
+
+
+def test_mode_shapes_are_normalised_and_stable():
+    s = np.linspace(0, 1, 200001)
+    for z in clamped_free_roots(10):
+        phi = mode_shape(z, s)
+        assert np.trapezoid(phi**2, s) == pytest.approx(1.0, abs=1e-7)  # ∫φ² dx = L
+        assert np.trapezoid(s * phi, s) == pytest.approx(2 / z**2, abs=1e-7)  # ∫xφ = 2L²/β²
+        assert abs(phi[-1]) == pytest.approx(2.0, abs=1e-9)  # |φ(L)| = 2 for every mode
+
+
+def test_participation_sign_convention_and_mass_normalisation():
+    data = MODEL.modal(DEFAULTS, 10)
+    assert np.all(data["participation"] >= 0)
+    Phi, M = data["vectors"], data["M"]
+    np.testing.assert_allclose(Phi.T @ M @ Phi, np.eye(11), atol=1e-10)
+
+
+def test_rigid_design_is_the_closed_form():
+    sol = bangbang.solve(MODEL.problem(modes=0))
+    J = MODEL.modal(DEFAULTS)["inertia"]
+    tf = 2 * math.sqrt(math.radians(90.0) * J / 5.0)  # tf = 2 sqrt(θf J / umax)
+    assert sol.success and sol.final_time == pytest.approx(tf, rel=1e-12)
+    assert sol.switch_times == pytest.approx([tf / 2], rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def designs():
+    return design_sequence(MODEL, max_modes=8)
+
+
+def test_designs_are_certified_and_follow_the_2n_plus_1_rule(designs):
+    for d in designs:
+        sol = d["solution"]
+        assert sol.success, (d["modes"], sol.message)
+        assert len(sol.switch_times) == 2 * d["modes"] + 1
+        assert sol.residual_norm <= 1e-10
+    # switches crowd around mid-maneuver and arcs get short
+    last = designs[-1]["solution"]
+    assert last.control.durations.min() < 5e-3
+    assert np.all(np.abs(last.switch_times - last.final_time / 2) < 0.3)
+
+
+def test_table6_residual_energy_falls_100_fold(designs):
+    energy = [d["evaluation"]["residual_energy"] for d in designs]
+    assert energy[0] >= 100 * energy[2]
+    tf = [d["solution"].final_time for d in designs]
+    assert all(b >= a - 1e-12 for a, b in zip(tf, tf[1:], strict=False))  # more modes, slower
+
+
+def test_evaluation_agrees_with_an_independent_resimulation(designs):
+    """Apply the N = 2 design to the full model with solve_ivp in physical coordinates."""
+    from scipy.integrate import solve_ivp
+
+    control = designs[2]["solution"].control
+    M, K, b = MODEL.matrices(DEFAULTS, 10)
+    Minv = np.linalg.inv(M)
+    size = len(b)
+
+    def rhs(t, y, u):
+        q, v = y[:size], y[size:]
+        return np.concatenate([v, Minv @ (b * u - K @ q)])
+
+    y = np.zeros(2 * size)
+    edges = control.edges
+    for level, start, end in zip(control.levels, edges[:-1], edges[1:], strict=True):
+        y = solve_ivp(rhs, (start, end), y, args=(level,), method="DOP853", rtol=1e-11,
+                      atol=1e-12).y[:, -1]
+    q, v = y[:size], y[size:]
+    energy_total = 0.5 * v @ M @ v + 0.5 * q @ K @ q
+    evaluation = designs[2]["evaluation"]
+    assert math.degrees(q[0]) - 90.0 == pytest.approx(evaluation["attitude_error_deg"],
+                                                      abs=1e-6)
+    # all the energy left is vibration (the rigid mode is at rest): same number
+    assert energy_total == pytest.approx(evaluation["residual_energy"], rel=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("params", "modes", "match"),
+    [
+        ({"L": 0.0}, 2, "`L` must be positive"),
+        ({"Jh": -1.0}, 2, "`Jh` must be positive"),
+        ({"EI": 0.0}, 2, "`EI` must be positive"),
+        ({"rho": -0.5}, 2, "`rho` must be positive"),
+        ({"r": -0.1}, 2, "`r` must be non-negative"),
+        ({"umax": 0.0}, 2, "`umax` must be positive"),
+        ({"theta_f": 0.0}, 2, "non-zero"),
+        ({"mass": 1.0}, 2, "unknown parameter `mass`"),
+        ({}, 11, "`modes` must be in 0 … 10"),
+        ({}, -1, "`modes` must be in 0 … 10"),
+    ],
+)
+def test_bad_input(params, modes, match):
+    with pytest.raises(InputError, match=match):
+        MODEL.problem(params, modes=modes)
