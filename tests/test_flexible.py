@@ -1,6 +1,7 @@
 """The hub with two appendages: modal data against an independent finite-element model,
 closed forms, the designs for rigid + N modes and their residual vibration."""
 
+import itertools
 import math
 
 import numpy as np
@@ -53,13 +54,14 @@ def test_frequencies_agree_with_finite_elements():
 @pytest.mark.parametrize("params", [{"Jh": 20.0}, {"EI": 50.0, "L": 4.0}, {"r": 0.0}])
 def test_frequencies_agree_with_finite_elements_for_other_data(params):
     ours = MODEL.modal(MODEL.values(params), 10)["frequencies"]
-    structure = {k: v for k, v in {**DEFAULTS, **params}.items() if k in ("r", "Jh", "L", "rho", "EI")}
+    merged = {**DEFAULTS, **params}
+    structure = {k: merged[k] for k in ("r", "Jh", "L", "rho", "EI")}
     np.testing.assert_allclose(ours[1:6], fe_frequencies(**structure)[1:6], rtol=1e-3)
 
 
 def test_frequencies_converge_from_above_as_modes_are_added():
     table = [MODEL.modal(DEFAULTS, m)["frequencies"][1:4] for m in (3, 5, 8, 12)]
-    for coarse, fine in zip(table, table[1:], strict=False):
+    for coarse, fine in itertools.pairwise(table):
         assert np.all(fine <= coarse + 1e-9)  # Rayleigh–Ritz: upper bounds that decrease
     assert np.all(np.abs(table[-1] - table[-2]) < np.abs(table[1] - table[0]))
 
@@ -116,7 +118,7 @@ def test_table6_residual_energy_falls_100_fold(designs):
     energy = [d["evaluation"]["residual_energy"] for d in designs]
     assert energy[0] >= 100 * energy[2]
     tf = [d["solution"].final_time for d in designs]
-    assert all(b >= a - 1e-12 for a, b in zip(tf, tf[1:], strict=False))  # more modes, slower
+    assert all(b >= a - 1e-12 for a, b in itertools.pairwise(tf))  # more modes, slower
 
 
 def test_evaluation_agrees_with_an_independent_resimulation(designs):

@@ -321,7 +321,9 @@ def _designs(args) -> int:
     try:
         wanted = sorted({int(v) for v in args.modes.split(",") if v.strip()})
     except ValueError:
-        raise InputError(f"`--modes` must be comma-separated integers, got {args.modes!r}") from None
+        raise InputError(
+            f"`--modes` must be comma-separated integers, got {args.modes!r}"
+        ) from None
     if not wanted:
         raise InputError("`--modes` needs at least one mode count")
     model.problem(values, modes=wanted[-1], assumed_modes=args.assumed_modes)  # validates

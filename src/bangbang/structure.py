@@ -9,8 +9,6 @@ passes or the rounds run out.
 
 from __future__ import annotations
 
-import numpy as np
-
 from .certificate import certify
 from .control import BangBang
 from .shooting import shoot_extremal
