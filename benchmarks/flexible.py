@@ -35,7 +35,7 @@ def main(max_modes: int) -> None:
     for d in designs:
         sol = d["solution"]
         print(f"{d['modes']:>3} {len(sol.switch_times):>8} "
-              f"{str(len(sol.switch_times) == 2 * d['modes'] + 1):>5} "
+              f"{len(sol.switch_times) == 2 * d['modes'] + 1!s:>5} "
               f"{sol.final_time:>12.7f} {sol.success!s:>9} "
               f"{1e3 * sol.control.durations.min():>12.3f} "
               f"{d['evaluation']['residual_energy']:>11.3e} {1e3 * d['seconds']:>11.1f}")
