@@ -126,15 +126,17 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
     systems, H. Hermes and J. P. LaSalle, *Functional Analysis and Time Optimal Control* (1969).
     """
     dyn = problem.dynamics
-    A, B = dyn.A, dyn.B
     levels = np.asarray(levels, dtype=float)
     switch_times = np.asarray(switch_times, dtype=float)
     edges = np.concatenate([[0.0], switch_times, [final_time]])
-    durations = np.diff(edges)
     reasons: list[str] = []
     scope = "global" if problem.is_linear else "local"
+    if hasattr(dyn, "pontryagin"):
+        context = dyn.pontryagin(problem.x0, levels, edges)
+    else:
+        context = LinearPontryagin(dyn, problem.x0, levels, edges)
 
-    nodes, _ = dyn.propagate(problem.x0, levels, durations)
+    nodes = context.nodes
     boundary_residual = float(np.linalg.norm(nodes[-1] - problem.xf))
     if boundary_residual > BOUNDARY_TOL * max(1.0, float(np.linalg.norm(problem.xf))):
         reasons.append(
@@ -148,12 +150,8 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             f"arcs {off_bounds} are not at a control bound: the control is not bang-bang"
         )
 
-    # co-state BVP: λ(t) = Ψ(t) λ(0); rows φ(t_i) = Bᵀ Ψ(t_i) λ0 = 0 and H(tf) = 0
-    transitions = dyn.costate_transition(edges)  # Ψ at 0, every switch and tf, in one call
-    rows = np.empty((len(switch_times) + 1, problem.n))
-    rows[:-1] = B @ transitions[1:-1]
-    f_final = dyn.rhs(nodes[-1], levels[-1])
-    rows[-1] = f_final @ transitions[-1]
+    # co-state BVP: λ(t) = Ψ(t) λ(0) is linear in λ(0): rows φ(t_i) = 0 and H(tf) = 0
+    rows = context.costate_rows()
     rhs = np.zeros(len(rows))
     rhs[-1] = -1.0
     costate0, *_ = np.linalg.lstsq(rows, rhs, rcond=None)
@@ -172,20 +170,9 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             "states: λ(0) is not unique and the certificate is not conclusive"
         )
 
-    # the grid: states and co-states on count_k + 1 points in arc k, arcs of equal count
-    # sampled together (a flexible structure has arcs of seconds next to arcs of milliseconds)
-    counts = _samples_per_arc(A, durations)
-    costate_nodes = transitions[:-1] @ costate0
+    # the grid: (arcs, count, times, φ, λᵀf, states, co-states) per group of equal-size arcs
+    groups = context.sample(costate0)
     expected = np.where(levels == problem.umax, -1.0, 1.0)  # φ < 0 selects umax
-    groups = []
-    for count in np.unique(counts):
-        arcs = np.flatnonzero(counts == count)
-        count = int(count)
-        costates = dyn.sample_costates(costate_nodes[arcs], durations[arcs], count)
-        states = dyn.sample_arcs(nodes[arcs], levels[arcs], durations[arcs], count)
-        work = np.sum(costates * (states @ A.T + levels[arcs, None, None] * B), axis=-1)
-        times = edges[arcs, None] + durations[arcs, None] * (np.arange(count + 1) / count)
-        groups.append((arcs, count, times, costates @ B, work, states, costates))
     scale = max(float(np.max(np.abs(g[3]))) for g in groups)
     if not scale > 0:
         scale = 1.0
@@ -217,8 +204,8 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         suspects = np.argwhere((mid <= left) & (mid <= right) & (mid < 1e-2))
         suspects = [(row, j) for row, j in suspects if not np.any(bad[row])]
         if suspects:
-            touches += _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times,
-                                       scale, suspects)
+            touches += _refine_touches(context, costate0, expected, arcs, times, scale,
+                                       suspects)
     for k, t_touch, value in touches:
         violations.append((k, t_touch, t_touch))
         reasons.append(
@@ -226,8 +213,8 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             f"(s·φ/max|φ| = {value:.1e}): the control is not strictly bang-bang there"
         )
 
-    # simple zeros at the switches: φ' = -Bᵀ Aᵀ λ, crossing in the direction of the flip
-    slopes = -(costate_nodes[1:] @ A) @ B
+    # simple zeros at the switches, crossing in the direction of the flip
+    slopes = context.switch_slopes(costate0)
     direction = expected[1:] - expected[:-1]  # +2 when φ goes from - to +, -2 for + to -
     tf_scale = scale / final_time
     if len(slopes):
@@ -261,14 +248,14 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
         max_abs_hamiltonian=max_abs_h,
         costate_residual=costate_residual,
         boundary_residual=boundary_residual,
-        samples_per_arc=int(np.max(counts)),
+        samples_per_arc=int(max(g[1] for g in groups)),
         statement=statement,
-        grid=_stitch(groups, len(durations)),
+        grid=_stitch(groups),
         violations=violations,
     )
 
 
-def _stitch(groups, arcs: int) -> dict:
+def _stitch(groups) -> dict:
     """The grid values of all groups, arc after arc (for plots)."""
     order = np.argsort(np.concatenate([g[0] for g in groups]))
     def flat(index):
@@ -277,7 +264,7 @@ def _stitch(groups, arcs: int) -> dict:
     return {"t": flat(2), "phi": flat(3), "H": 1.0 + flat(4), "x": flat(5), "lambda": flat(6)}
 
 
-def _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times, scale, suspects):
+def _refine_touches(context, costate0, expected, arcs, times, scale, suspects):
     """Minimise ``s·φ`` near small interior local minima of the grid values."""
     from scipy.optimize import minimize_scalar  # only when needed: it is slow to import
 
@@ -287,11 +274,65 @@ def _refine_touches(dyn, costate_nodes, B, expected, edges, arcs, times, scale, 
         t_lo, t_hi = times[row, j + 1], times[row, j + 3]
 
         def signed_phi(t, k=k):
-            lam = dyn.costate_transition([t - edges[k]])[0] @ costate_nodes[k]
-            return expected[k] * float(lam @ B) / scale
+            return expected[k] * context.phi_at(k, t, costate0) / scale
 
         best = minimize_scalar(signed_phi, bounds=(t_lo, t_hi), method="bounded",
                                options={"xatol": 1e-12 * max(1.0, t_hi)})
         if best.fun < TOUCH_TOL:
             found.append((k, float(best.x), float(best.fun)))
     return found
+
+
+class LinearPontryagin:
+    """What the certificate needs from linear dynamics: ``λ(t) = e^{-Aᵀt} λ(0)`` in closed form.
+
+    Parameters
+    ----------
+    dynamics : LinearDynamics
+    x0 : ndarray
+    levels : ndarray, shape (N + 1,)
+    edges : ndarray, shape (N + 2,)
+    """
+
+    def __init__(self, dynamics, x0, levels, edges):
+        self.dyn = dynamics
+        self.levels = levels
+        self.edges = edges
+        self.durations = np.diff(edges)
+        self.nodes, _ = dynamics.propagate(x0, levels, self.durations)
+        self.transitions = dynamics.costate_transition(edges)  # Ψ at 0, each switch, tf
+
+    def costate_rows(self) -> np.ndarray:
+        """Rows of ``φ(t_i) = Bᵀ Ψ(t_i) λ0 = 0`` and ``H(tf) = 1 + fᵀ Ψ(tf) λ0 = 0``."""
+        B = self.dyn.B
+        rows = np.empty((len(self.levels), self.dyn.n))
+        rows[:-1] = B @ self.transitions[1:-1]
+        rows[-1] = self.dyn.rhs(self.nodes[-1], self.levels[-1]) @ self.transitions[-1]
+        return rows
+
+    def sample(self, costate0):
+        """Per group of arcs of equal grid size: arcs, count, times, φ, λᵀf, x, λ."""
+        dyn, A, B = self.dyn, self.dyn.A, self.dyn.B
+        levels, edges, durations = self.levels, self.edges, self.durations
+        counts = _samples_per_arc(A, durations)
+        costate_nodes = self.transitions[:-1] @ costate0
+        groups = []
+        for count in np.unique(counts):
+            arcs = np.flatnonzero(counts == count)
+            count = int(count)
+            costates = dyn.sample_costates(costate_nodes[arcs], durations[arcs], count)
+            states = dyn.sample_arcs(self.nodes[arcs], levels[arcs], durations[arcs], count)
+            work = np.sum(costates * (states @ A.T + levels[arcs, None, None] * B), axis=-1)
+            times = edges[arcs, None] + durations[arcs, None] * (np.arange(count + 1) / count)
+            groups.append((arcs, count, times, costates @ B, work, states, costates))
+        return groups
+
+    def switch_slopes(self, costate0) -> np.ndarray:
+        """``φ'(t_i) = −Bᵀ Aᵀ λ(t_i)`` at each switch."""
+        lam = self.transitions[1:-1] @ costate0
+        return -(lam @ self.dyn.A) @ self.dyn.B
+
+    def phi_at(self, arc: int, t: float, costate0) -> float:
+        """``φ(t)`` for ``t`` in arc ``arc``."""
+        lam = self.dyn.costate_transition([t])[0] @ costate0
+        return float(lam @ self.dyn.B)
