@@ -380,6 +380,32 @@ def _count(number: int, noun: str) -> str:
     return f"{number} {noun}" + ("" if number == 1 else "es" if noun.endswith("h") else "s")
 
 
+def _conditions(args) -> int:
+    model, _, _ = _load_target(args.model)
+    if hasattr(model, "modal"):
+        raise InputError(f"{model.name} is built numerically (eigenvectors): no symbolic "
+                         "conditions to print")
+    if not hasattr(model, "conditions"):
+        from .nonlinear import NonlinearModel
+
+        # a linear model: the same derivation from x' = A(p) x + B(p) u
+        rhs = []
+        for i in range(model.n):
+            terms = [f"({e.text})*{model.state_names[j]}" for j, e in enumerate(model.A[i])
+                     if not (e.is_constant and e.evaluate({}) == 0)]
+            if not (model.B[i].is_constant and model.B[i].evaluate({}) == 0):
+                terms.append(f"({model.B[i].text})*u")
+            rhs.append(" + ".join(terms) or "0")
+        model = NonlinearModel(model.name, model.state_names, "u", rhs, model.defaults,
+                               [0] * model.n, [1] * model.n)
+    print(f"{model.name}: necessary conditions of time optimality (Pontryagin)")
+    print(f"  states: {', '.join(model.state_names)}; control: {model.control_name}; "
+          f"parameters: {', '.join(model.defaults) or 'none'}")
+    for label, text in model.conditions(latex=args.latex):
+        print(f"  {label:<19} {text}")
+    return EXIT_OK
+
+
 def _check_writable(path: str, option: str) -> None:
     folder = Path(path).parent
     if not folder.is_dir():
@@ -442,6 +468,12 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--json", metavar="PATH|-", help="write the solution JSON ('-': stdout)")
     solve.add_argument("--plot", metavar="PATH", help="save the states/control figure (PNG)")
     solve.set_defaults(handler=_solve)
+
+    conditions = commands.add_parser(
+        "conditions", help="print H, the co-state equations and the switching function")
+    conditions.add_argument("model", metavar="MODEL_OR_FILE")
+    conditions.add_argument("--latex", action="store_true", help="LaTeX instead of plain text")
+    conditions.set_defaults(handler=_conditions)
 
     modes = commands.add_parser("modes", help="modal data of a flexible model (Tables 4, 5)")
     modes.add_argument("model", metavar="MODEL")

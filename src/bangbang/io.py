@@ -22,7 +22,7 @@ _SECTIONS = {
     "control": {"max", "min"},
     "guess": {"levels", "switch_times", "final_time"},
     "robust": {"parameters", "order"},
-    "energy": {"mass", "stiffness"},
+    "energy": {"mass", "stiffness", "expression"},
 }
 
 
@@ -118,18 +118,16 @@ def load_problem_file(path: str | Path) -> ProblemFile:
         raise InputError(f"{path.name}: `parameters` must be a table `[parameters]`")
     boundary = _table(data, "boundary", path)
     control = _table(data, "control", path, required=False) or {}
+    energy = _table(data, "energy", path, required=False) or {}
     if "rhs" in dynamics or "states" in dynamics:
-        raise InputError(
-            f"{path.name}: nonlinear models (`states`, `rhs`) are not supported yet; "
-            "give the linear matrices `A` and `B`"
-        )
+        model = _nonlinear_model(name, dynamics, parameters, boundary, control, energy, path)
+        return _finish(data, model, path)
     for key in ("A", "B"):
         if key not in dynamics:
             raise InputError(f"{path.name}: `[dynamics]` needs `{key}`")
     for key in ("x0", "xf"):
         if key not in boundary:
             raise InputError(f"{path.name}: `[boundary]` needs `{key}`")
-    energy = _table(data, "energy", path, required=False) or {}
     try:
         model = LinearModel(
             name,
@@ -145,7 +143,32 @@ def load_problem_file(path: str | Path) -> ProblemFile:
         )
     except InputError as exc:
         raise InputError(f"{path.name}: {exc}") from None
+    return _finish(data, model, path)
 
+
+def _nonlinear_model(name, dynamics, parameters, boundary, control, energy, path):
+    from .nonlinear import NonlinearModel
+
+    for key in ("states", "control", "rhs"):
+        if key not in dynamics:
+            raise InputError(f"{path.name}: a nonlinear `[dynamics]` needs `{key}`")
+    if "A" in dynamics or "B" in dynamics:
+        raise InputError(f"{path.name}: give either `A`, `B` or `states`, `control`, `rhs`")
+    rhs = dynamics["rhs"]
+    if not isinstance(rhs, list) or not all(isinstance(e, str | int | float) for e in rhs):
+        raise InputError(f"{path.name}: `rhs` must be a list of expression strings")
+    for key in ("x0", "xf"):
+        if key not in boundary:
+            raise InputError(f"{path.name}: `[boundary]` needs `{key}`")
+    try:
+        return NonlinearModel(name, dynamics["states"], dynamics["control"], rhs, parameters,
+                              boundary["x0"], boundary["xf"], umax=control.get("max", 1.0),
+                              umin=control.get("min"), energy=energy.get("expression"))
+    except InputError as exc:
+        raise InputError(f"{path.name}: {exc}") from None
+
+
+def _finish(data, model, path) -> ProblemFile:
     guess = _table(data, "guess", path, required=False)
     if guess is not None:
         guess = dict(guess)

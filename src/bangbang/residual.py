@@ -118,12 +118,21 @@ def residual_vibration(model, control: BangBang, parameter: str, values: Sequenc
         dyn = problem.dynamics
         nodes, _ = dyn.propagate(problem.x0, control.levels, control.durations)
         x_final = nodes[-1]
-        window, count = _window(problem.A, control.final_time)
-        step = dyn.transitions([window / count])
-        free = sample_powers(step, (x_final - problem.xf)[None], count)[0]
+        if problem.is_linear:
+            window, count = _window(problem.A, control.final_time)
+            step = dyn.transitions([window / count])
+            free = sample_powers(step, (x_final - problem.xf)[None], count)[0]
+        else:  # free motion after tf, integrated (window from the linearisation at the target)
+            window, count = _window(dyn.jacobian(problem.xf, 0.0), control.final_time)
+            times = np.linspace(0.0, window, count + 1)
+            free = dyn.states_at(np.array([x_final, x_final]), [0.0], np.array([0.0, window]),
+                                 times) - problem.xf
         amplitude = {problem.state_names[i]: float(np.max(np.abs(free[:, i])))
                      for i in model.positions}
         energy = None
+        if hasattr(model, "energy_of") and model.energy is not None:
+            energy = model.energy_of(x_final, problem.parameters) - model.energy_of(
+                problem.xf, problem.parameters)
         matrices = model.energy_matrices(problem.parameters)
         if matrices is not None:
             M, K = matrices

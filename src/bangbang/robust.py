@@ -117,6 +117,8 @@ def robustify(problem: TimeOptimalProblem, parameters: Sequence[str] | str,
         raise InputError(f"`order` must be an integer >= 1, got {order}")
     order = int(order)
     model = problem.model
+    if not problem.is_linear:
+        return _robustify_nonlinear(problem, names, order)
     if model is None or not hasattr(model, "derivatives"):
         raise InputError(
             "robust designs need a parametrised model (e.g. bangbang.models.get(name).problem()"
@@ -259,3 +261,84 @@ def _target_in_subspace(basis, offset, n, names):
     leftover = basis[n:] @ xi - offset[n:]
     unattainable = {n + i: float(v) for i, v in enumerate(leftover) if abs(v) > 1e-9 * scale}
     return xi, unattainable
+
+
+#: Random controls used to find the linear invariants of a nonlinear augmented system, and the
+#: relative singular value below which a direction of ∂z(tf)/∂t counts as never reached.
+_PROBE_CONTROLS = 3
+_INVARIANT_TOL = 1e-8
+
+
+def _robustify_nonlinear(problem, names: list[str], order: int):
+    """First-order sensitivities of a nonlinear model, reduced to the directions it reaches.
+
+    The augmented model ``z = [x; s_p …]`` with ``s_p' = (∂f/∂x) s_p + ∂f/∂p`` is built
+    symbolically.  A linear relation ``wᵀz ≡ wᵀz0`` that holds for every control (the momentum
+    of two masses does not depend on a spring) shows as a common left null vector of
+    ``∂z(tf)/∂(t_1 … t_M)`` for a few random bang-bang controls with many switches: the
+    reachable directions are probed numerically along those trajectories (unlike the linear
+    case, a rank test at rest would miss the cubic spring, whose sensitivity vanishes there).
+    The trajectories then stay in ``z0 + span V`` and the model is restricted to it exactly.
+    """
+    import sympy
+
+    from .nonlinear import NonlinearProblem, SymbolicDynamics
+
+    if order != 1:
+        raise InputError("robust designs of nonlinear models support `order` = 1 only")
+    model = problem.model
+    n = problem.n
+    values = problem.parameters
+    subs = {model.p_symbols[k]: v for k, v in values.items()}
+    x = model.x_symbols
+    f = sympy.Matrix(model.rhs)
+    jac = f.jacobian(x)
+    symbols, rhs = list(x), list(model.rhs)
+    for name in names:
+        s = [sympy.Symbol(f"d{state}_d{name}", real=True) for state in model.state_names]
+        symbols += s
+        rhs += list(jac * sympy.Matrix(s) + sympy.diff(f, model.p_symbols[name]))
+    dyn = SymbolicDynamics.from_expressions(symbols, model.u_symbol,
+                                            [sympy.sympify(e).subs(subs) for e in rhs])
+    size = len(symbols)
+    z0 = np.concatenate([problem.x0, np.zeros(size - n)])
+    zf = np.concatenate([problem.xf, np.zeros(size - n)])
+
+    rng = np.random.default_rng(0)
+    columns = []
+    horizon = max(1.0, float(np.linalg.norm(problem.xf - problem.x0)))
+    for _ in range(_PROBE_CONTROLS):
+        switches = 3 * size
+        times = np.sort(rng.uniform(0, 2 * horizon, switches))
+        levels = np.where(np.arange(switches + 1) % 2 == 0, problem.umax, problem.umin)
+        _, J = dyn.endpoint(z0, levels, np.concatenate([[0.0], times, [2 * horizon + 0.1]]))
+        columns.append(J / np.linalg.norm(J))
+    u, sigma, _ = np.linalg.svd(np.hstack(columns), full_matrices=True)
+    rank = int(np.sum(sigma > _INVARIANT_TOL * sigma[0]))
+    basis = u[:, :rank]
+    xi_f, unattainable = _target_in_subspace(basis, zf - z0, n, names)
+    result = NonlinearProblem(dyn.restricted(basis, z0), np.zeros(rank), xi_f, problem.umax,
+                              problem.umin, name=model.name,
+                              state_names=[f"ξ{i + 1}" for i in range(rank)],
+                              parameters=values, model=model)
+    labels = [str(v) for v in x] + [
+        f"∂{state}/∂{name}" for name in names for state in model.state_names]
+    result.set_outputs(basis, z0, labels, physical=n)
+    added, redundant = rank - n, size - rank
+    explanation = (
+        f"robust to {', '.join(names)}: {added} independent conditions added ({redundant} of "
+        f"the {size - n} sensitivity conditions are implied by others, found numerically along "
+        f"random trajectories), {n - 1} → {rank - 1} switches"
+    )
+    if unattainable:
+        worst = max(unattainable, key=lambda k: abs(unattainable[k]))
+        explanation += (f"; not every sensitivity can vanish: largest {labels[worst]}(tf) = "
+                        f"{unattainable[worst]:.4g}")
+    result.robust = {
+        "parameters": names, "order": 1, "conditions": size - n,
+        "independent_conditions": added, "redundant_conditions": redundant,
+        "nominal_switches": n - 1, "switches": rank - 1, "explanation": explanation,
+        "unattainable": {labels[k]: v for k, v in unattainable.items()},
+    }
+    result.nominal = problem
+    return result

@@ -142,19 +142,38 @@ class Solution:
         """Co-state ``λ(t) = e^{-Aᵀt} λ(0)`` (shape ``t.shape + (n,)``)."""
         if self.certificate is None:
             raise InputError("no co-states: the state BVP did not converge")
-        t, _ = self._arc_index(t)
-        transitions = self.problem.dynamics.costate_transition(t.reshape(-1))
-        values = transitions @ self.certificate.costate0
+        t, index = self._arc_index(t)
+        dyn = self.problem.dynamics
+        flat = t.reshape(-1)
+        if hasattr(dyn, "pontryagin"):  # nonlinear: λ(t) = Φ(t, 0)^{-T} λ(0) along the arcs
+            context = dyn.pontryagin(self.problem.x0, self.levels, self.control.edges)
+            values = np.empty((len(flat), self.problem.n))
+            arcs = np.minimum(index.reshape(-1), len(self.levels) - 1)
+            for k in np.unique(arcs):
+                mask = arcs == k
+                _, stm = context._state_stm(int(k), flat[mask])
+                values[mask] = context.costates(stm, self.certificate.costate0)
+        else:
+            values = dyn.costate_transition(flat) @ self.certificate.costate0
         return values.reshape((*t.shape, self.problem.n))
 
     def switching_function(self, t) -> np.ndarray:
-        """``φ(t) = λ(t)ᵀ B``."""
-        return self.costate(t) @ self.problem.B
+        """``φ(t) = λ(t)ᵀ b(x(t))``."""
+        dyn = self.problem.dynamics
+        lam = self.costate(t)
+        if dyn.is_linear:
+            return lam @ dyn.B
+        x = self.state(t)
+        b = np.array([dyn.input_field(row) for row in x.reshape(-1, self.problem.n)])
+        return np.sum(lam * b.reshape(x.shape), axis=-1)
 
     def hamiltonian(self, t) -> np.ndarray:
-        """``H(t) = 1 + λᵀ(A x + B u)``; identically zero on an optimal solution."""
+        """``H(t) = 1 + λᵀ f(x, u)``; identically zero on an optimal solution."""
         x, lam, u = self.state(t), self.costate(t), self.control(t)
-        f = x @ self.problem.A.T + np.multiply.outer(u, self.problem.B)
+        dyn = self.problem.dynamics
+        flat_x = x.reshape(-1, self.problem.n)
+        f = np.array([dyn.rhs(row, level) for row, level in
+                      zip(flat_x, np.ravel(u), strict=True)]).reshape(x.shape)
         return 1.0 + np.sum(lam * f, axis=-1)
 
     # -- output ------------------------------------------------------------------------------
@@ -270,6 +289,57 @@ def _attempt(problem, candidate, settings, max_iter=None):
     return shooting, certificate
 
 
+def _from_linearisation(problem, init, settings):
+    """Structure and times of the linearised problem's optimum (a guess for the nonlinear one)."""
+    from .errors import SolveError
+
+    try:
+        linearised = problem.linearization()
+    except InputError as exc:  # e.g. uncontrollable at rest; the heuristics come next
+        raise SolveError(f"no linearisation to start from ({exc})") from None
+    linear = solve(linearised, init=init, **settings)
+    if not linear.converged:
+        raise SolveError(f"the linearised problem did not converge: {linear.message}")
+    return linear.control, {"linearised_final_time": linear.final_time,
+                            "linearised_init": linear.init.get("method")}
+
+
+def _nonlinear_heuristic(problem, settings, rank: int):
+    """The ``rank``-th best evenly spaced guess, around the linearised nominal minimum time.
+
+    Used when the linearisation at the start cannot be solved (a robust problem whose
+    sensitivities vanish at rest, e.g. to a cubic spring constant).
+    """
+    from .errors import SolveError
+
+    cache = problem.__dict__.setdefault("_heuristic_guesses", [])
+    if not cache:
+        base = getattr(problem, "nominal", problem)
+        try:
+            scale = solve(base.linearization(), **settings).final_time
+        except InputError:
+            scale = 1.0
+        switches = problem.n - 1
+        guesses = []
+        for factor in (1.0, 1.25, 1.5, 1.75, 2.0):
+            final_time = factor * scale
+            times = final_time * np.arange(1, switches + 1) / (switches + 1)
+            for first in (problem.umax, problem.umin):
+                other = problem.umin if first == problem.umax else problem.umax
+                levels = [first if k % 2 == 0 else other for k in range(switches + 1)]
+                guesses.append(BangBang(levels, times, final_time))
+
+        def newton_length(guess):
+            x, J = problem.dynamics.endpoint(problem.x0, guess.levels, guess.edges)
+            step = np.linalg.lstsq(J, problem.xf - x, rcond=None)[0]
+            return float(np.linalg.norm(step)) / guess.final_time
+
+        cache.extend(sorted(guesses, key=newton_length))
+    if rank >= len(cache):
+        raise SolveError("no more heuristic guesses")
+    return cache[rank], {"rank": rank}
+
+
 def solve(
     problem,
     guess=None,
@@ -322,6 +392,10 @@ def solve(
     # plan: (label, candidate or a function making one, iteration cap)
     if guess is not None:
         plan = [("user", _as_guess(guess), None)]
+    elif not problem.is_linear:
+        plan = [("linearisation", lambda: _from_linearisation(problem, init, settings), None)]
+        plan += [("heuristic", lambda k=k: _nonlinear_heuristic(problem, settings, k),
+                  _QUICK_ITERATIONS) for k in range(3)]
     else:
         heuristic = heuristic_guesses(problem)
         lp = ("lp", lambda: lp_guess(problem), None)

@@ -2,20 +2,26 @@
 
 >>> from bangbang import models
 >>> models.names()
-['two-mass-spring', 'hub-appendages']
+['two-mass-spring', 'hard-spring', 'hub-appendages']
 """
 
 from __future__ import annotations
 
 from ..errors import InputError
+from .hard_spring import hard_spring
+from .hard_spring import model as _hard_spring_model
 from .hub_appendages import hub_appendages
 from .hub_appendages import model as _hub_appendages_model
 from .two_mass_spring import model as _two_mass_spring_model
 from .two_mass_spring import two_mass_spring
 
-__all__ = ["get", "hub_appendages", "names", "two_mass_spring"]
+__all__ = ["get", "hard_spring", "hub_appendages", "names", "two_mass_spring"]
 
-_REGISTRY = {"two-mass-spring": _two_mass_spring_model, "hub-appendages": _hub_appendages_model}
+_REGISTRY = {
+    "two-mass-spring": _two_mass_spring_model,
+    "hard-spring": _hard_spring_model,
+    "hub-appendages": _hub_appendages_model,
+}
 
 
 def names() -> list[str]:

@@ -1,0 +1,530 @@
+"""Nonlinear control-affine systems ``x' = a(x, p) + b(x, p) u`` (the paper's Section 3).
+
+Models are given as expressions (strings parsed safely, sympy expressions, or a Python function
+of plain arithmetic traced with sympy symbols).  Everything the method needs is derived
+symbolically once and compiled with ``lambdify`` (common subexpressions eliminated): the vector
+field, its Jacobian (for the variational equation and the co-states), the input field ``b``,
+the Lie bracket ``[a, b]`` (the slope of the switching function at a switch) and, for robust
+designs, the parameter derivatives.
+
+Arcs are integrated one by one with DOP853 at tight tolerances, each ending exactly at its
+switch time; the exact Jacobian of the state BVP comes from the state-transition matrix
+``Φ' = (∂f/∂x) Φ`` along each arc (DESIGN.md §1).  The co-states ``λ' = -(∂f/∂x)ᵀ λ`` are
+``λ(t) = Φ(t, 0)^{-T} λ(0)``, linear in ``λ(0)``, so the co-state BVP is again a linear solve.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import InputError
+from .expressions import parse_expression
+
+__all__ = ["NonlinearModel", "NonlinearProblem", "SymbolicDynamics"]
+
+#: DOP853 tolerances of the arcs: tight enough that the shooting residual (1e-12) and the
+#: certificate see integration errors well below their own thresholds.
+RTOL, ATOL = 1e-12, 1e-13
+
+
+def _as_list(values, where: str) -> list:
+    if isinstance(values, str) or not isinstance(values, Sequence):
+        raise InputError(f"`{where}` must be a list")
+    return list(values)
+
+
+class NonlinearModel:
+    """A parametrised control-affine model ``x' = f(x, u, p)``.
+
+    Parameters
+    ----------
+    name : str
+    states : sequence of str
+        State names, e.g. ``["x1", "x2", "v1", "v2"]``.
+    control : str
+        The control's name, e.g. ``"u"``.
+    rhs : sequence of str, number or sympy expression, or callable
+        ``f`` component by component; a callable ``rhs(x, u, p)`` of plain arithmetic is
+        traced with sympy symbols (``x`` and ``p`` are dicts of symbols by name).
+    parameters : mapping of str to float
+    x0, xf : sequence of str or number
+        May use the parameters.
+    umax, umin : str or number
+    positive, nonnegative : sequence of str
+        Sign constraints on parameters.
+    energy : str, optional
+        The mechanical energy as an expression in states and parameters, for the residual
+        vibration analysis (e.g. ``"m1*v1**2/2 + m2*v2**2/2 + k1*(x1-x2)**2/2 + ..."``).
+
+    Raises
+    ------
+    InputError
+        For unknown names, syntax errors, constructs outside the safe grammar, a wrong
+        number of ``rhs`` entries, or a vector field that is not affine in the control.
+    """
+
+    def __init__(self, name: str, states, control: str, rhs, parameters: Mapping[str, float],
+                 x0, xf, umax=1.0, umin=None, *, positive=(), nonnegative=(),
+                 description: str = "", energy=None):
+        import sympy
+
+        from .model import _check_value
+
+        self.name = name
+        self.state_names = [str(s) for s in _as_list(states, "states")]
+        if not self.state_names:
+            raise InputError("`states` must name at least one state")
+        for state in self.state_names:
+            if not state.isidentifier():
+                raise InputError(f"state name `{state}` is not a valid name")
+        if not isinstance(control, str) or not control.isidentifier():
+            raise InputError(f"`control` must be a name, got {control!r}")
+        self.control_name = control
+        self.defaults = {k: _check_value(k, v) for k, v in parameters.items()}
+        clash = set(self.state_names) & (set(self.defaults) | {control})
+        if clash or control in self.defaults:
+            raise InputError(f"names used twice among states, control and parameters: "
+                             f"{', '.join(sorted(clash or {control}))}")
+        if len(set(self.state_names)) != len(self.state_names):
+            raise InputError("state names must be distinct")
+        self.n = len(self.state_names)
+        self.x_symbols = [sympy.Symbol(s, real=True) for s in self.state_names]
+        self.u_symbol = sympy.Symbol(control, real=True)
+        self.p_symbols = {k: sympy.Symbol(k, real=True) for k in self.defaults}
+        table = {**dict(zip(self.state_names, self.x_symbols, strict=True)),
+                 control: self.u_symbol, **self.p_symbols}
+        if callable(rhs):
+            rhs = self._trace(rhs)
+        rhs = _as_list(rhs, "rhs")
+        if len(rhs) != self.n:
+            raise InputError(f"`rhs` must have one entry per state ({self.n}), got {len(rhs)}")
+        names = list(table)
+        self.rhs = []
+        for i, entry in enumerate(rhs):
+            if isinstance(entry, sympy.Basic):
+                unknown = {str(s) for s in entry.free_symbols} - set(names)
+                if unknown:
+                    raise InputError(f"`rhs[{i}]` uses unknown names {', '.join(sorted(unknown))}")
+                expr = entry.subs({sympy.Symbol(k): v for k, v in table.items()})
+            else:
+                expr = parse_expression(entry, names, where=f"rhs[{i}]").to_sympy(table)
+            self.rhs.append(sympy.sympify(expr))
+        u = self.u_symbol
+        for i, expr in enumerate(self.rhs):
+            curvature = sympy.diff(expr, u, 2)
+            if curvature != 0 and sympy.simplify(curvature) != 0:
+                raise InputError(
+                    f"`rhs[{i}]` = {expr} is not affine in the control `{control}`: time-optimal "
+                    "bang-bang controls need x' = a(x) + b(x) u"
+                )
+        self.drift = [sympy.expand(e.subs(u, 0)) for e in self.rhs]
+        self.input = [sympy.diff(e, u) for e in self.rhs]
+        self.x0 = [parse_expression(e, list(self.defaults), where=f"x0[{i}]")
+                   for i, e in enumerate(_as_list(x0, "x0"))]
+        self.xf = [parse_expression(e, list(self.defaults), where=f"xf[{i}]")
+                   for i, e in enumerate(_as_list(xf, "xf"))]
+        for label, vector in (("x0", self.x0), ("xf", self.xf)):
+            if len(vector) != self.n:
+                raise InputError(f"`{label}` must have {self.n} entries, got {len(vector)}")
+        self.umax = parse_expression(umax, list(self.defaults), where="umax")
+        self.umin = None if umin is None else parse_expression(umin, list(self.defaults),
+                                                               where="umin")
+        for key in (*positive, *nonnegative):
+            if key not in self.defaults:
+                raise InputError(f"constraint on unknown parameter `{key}`")
+        self.positive, self.nonnegative = tuple(positive), tuple(nonnegative)
+        self.description = description
+        self.energy = None if energy is None else parse_expression(
+            energy, [*self.state_names, *self.defaults], where="energy")
+
+    def _trace(self, function: Callable):
+        x = dict(zip(self.state_names, self.x_symbols, strict=True))
+        try:
+            result = function(x, self.u_symbol, self.p_symbols)
+        except Exception as exc:  # a user's function: say what went wrong, in one line
+            raise InputError(f"`rhs` could not be traced with symbols: {exc}") from None
+        return list(result)
+
+    # -- the interface shared with LinearModel ------------------------------------------------
+    @property
+    def parameter_names(self) -> list[str]:
+        return list(self.defaults)
+
+    @property
+    def positions(self) -> list[int]:
+        return list(range(self.n // 2)) if self.n % 2 == 0 else list(range(self.n))
+
+    def energy_matrices(self, values):
+        return None
+
+    def energy_of(self, x, values) -> float | None:
+        """The model's energy expression at state ``x`` (None when it has none)."""
+        if self.energy is None:
+            return None
+        return self.energy.evaluate({**values, **dict(zip(self.state_names, map(float, x),
+                                                          strict=True))})
+
+    def values(self, overrides: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Defaults updated by ``overrides``, validated."""
+        from .model import LinearModel
+
+        return LinearModel.values(self, overrides)
+
+    def depends_on(self, name: str) -> bool:
+        symbol = self.p_symbols.get(name)
+        return symbol is not None and any(symbol in e.free_symbols for e in self.rhs)
+
+    def problem(self, overrides: Mapping[str, float] | None = None, **kwargs) -> NonlinearProblem:
+        """The numeric problem at the defaults updated by ``overrides``."""
+        values = self.values({**(overrides or {}), **kwargs})
+        x0 = [e.evaluate(values) for e in self.x0]
+        xf = [e.evaluate(values) for e in self.xf]
+        umax = self.umax.evaluate(values)
+        umin = None if self.umin is None else self.umin.evaluate(values)
+        dynamics = SymbolicDynamics(self, values)
+        return NonlinearProblem(dynamics, x0, xf, umax, umin, name=self.name,
+                                state_names=self.state_names, parameters=values, model=self)
+
+    # -- necessary conditions in words -------------------------------------------------------
+    def conditions(self, latex: bool = False) -> list[tuple[str, str]]:
+        """Hamiltonian, co-state equations, switching function, control law, transversality.
+
+        Parameters
+        ----------
+        latex : bool
+            LaTeX instead of plain text.
+
+        Returns
+        -------
+        list of (label, equation) pairs
+        """
+        import sympy
+
+        lam = [sympy.Symbol(f"lambda{i + 1}", real=True) for i in range(self.n)]
+        H = 1 + sum(l * f for l, f in zip(lam, self.rhs, strict=True))
+        phi = sympy.simplify(sympy.diff(H, self.u_symbol))
+        u = str(self.u_symbol)
+        if latex:
+            show = sympy.latex
+
+            def dot(symbol):
+                return rf"\dot{{{sympy.latex(symbol)}}}"
+
+            def partial(symbol):
+                return rf"-\frac{{\partial H}}{{\partial {sympy.latex(symbol)}}}"
+
+            law = (rf"{u} = u_{{\max}} \text{{ where }} \varphi < 0,\ "
+                   rf"u_{{\min}} \text{{ where }} \varphi > 0")
+            lines = [("state", f"{dot(x)} = {show(f)}")
+                     for x, f in zip(self.x_symbols, self.rhs, strict=True)]
+            lines.append(("Hamiltonian", f"H = {show(H)}"))
+            lines += [("co-state", f"{dot(l)} = {partial(x)} = "
+                                   f"{show(sympy.simplify(-sympy.diff(H, x)))}")
+                      for l, x in zip(lam, self.x_symbols, strict=True)]
+            lines.append(("switching function",
+                          rf"\varphi = \frac{{\partial H}}{{\partial {u}}} = {show(phi)}"))
+            lines.append(("control law", law))
+            lines.append(("transversality", r"H(t_f) = 0"))
+            return lines
+        show = sympy.sstr
+        lines = [("state", f"{x}' = {show(f)}")
+                 for x, f in zip(self.x_symbols, self.rhs, strict=True)]
+        lines.append(("Hamiltonian", f"H = {show(H)}"))
+        lines += [("co-state", f"{l}' = -∂H/∂{x} = {show(sympy.simplify(-sympy.diff(H, x)))}")
+                  for l, x in zip(lam, self.x_symbols, strict=True)]
+        lines.append(("switching function", f"φ = ∂H/∂{u} = {show(phi)}"))
+        lines.append(("control law", f"{u} = umax where φ < 0, {u} = umin where φ > 0"))
+        lines.append(("transversality", "H(tf) = 0 (free final time; H is constant along an "
+                                        "extremal, so H ≡ 0)"))
+        return lines
+
+
+class SymbolicDynamics:
+    """Compiled vector field, Jacobian, input field and Lie bracket of a :class:`NonlinearModel`."""
+
+    is_linear = False
+
+    def __init__(self, model: NonlinearModel, values: Mapping[str, float]):
+        subs = {model.p_symbols[k]: v for k, v in values.items() if k in model.p_symbols}
+        self.model = model
+        self._compile(model.x_symbols, model.u_symbol, model.rhs, subs)
+
+    @classmethod
+    def from_expressions(cls, x_symbols, u_symbol, rhs):
+        """Compile a vector field given as sympy expressions in ``x_symbols`` and ``u_symbol``."""
+        self = cls.__new__(cls)
+        self.model = None
+        self._compile(x_symbols, u_symbol, rhs, {})
+        return self
+
+    def _compile(self, x, u, expressions, subs):
+        import sympy
+
+        self.n = len(x)
+        rhs = [sympy.sympify(e).subs(subs) for e in expressions]
+        drift = [e.subs(u, 0) for e in rhs]
+        inputs = [sympy.diff(e, u) for e in rhs]
+        jac = sympy.Matrix(rhs).jacobian(x)
+        bracket = (sympy.Matrix(inputs).jacobian(x) * sympy.Matrix(drift)
+                   - sympy.Matrix(drift).jacobian(x) * sympy.Matrix(inputs))
+        self._f = sympy.lambdify([x, u], rhs, modules="numpy", cse=True)
+        self._fj = sympy.lambdify([x, u], [rhs, jac.tolist()], modules="numpy", cse=True)
+        self._b = sympy.lambdify([x], inputs, modules="numpy", cse=True)
+        self._bracket = sympy.lambdify([x], list(bracket), modules="numpy", cse=True)
+        self.constant_input = all(not sympy.sympify(e).free_symbols for e in inputs)
+
+    def restricted(self, basis: np.ndarray, offset: np.ndarray) -> SymbolicDynamics:
+        """The same system on the invariant affine subspace ``z = offset + basis @ ξ``.
+
+        Valid when every trajectory stays in that subspace (the vector fields are tangent to
+        it): then ``ξ' = Vᵀ f(z, u)``, ``∂ξ'/∂ξ = Vᵀ (∂f/∂z) V``, ``b_ξ = Vᵀ b`` and
+        ``[a, b]_ξ = Vᵀ [a, b]``, all numerically, with no symbolic substitution.
+        """
+        V = np.asarray(basis, dtype=float)
+        z0 = np.asarray(offset, dtype=float)
+        base = self
+        out = SymbolicDynamics.__new__(SymbolicDynamics)
+        out.model, out.n, out.constant_input = self.model, V.shape[1], self.constant_input
+
+        def lift(xi):
+            stacked = np.asarray(xi, dtype=float)
+            return list(np.tensordot(V, stacked, axes=1) + z0.reshape((-1,) + (1,) * (
+                stacked.ndim - 1)))
+
+        def project(values):
+            stacked = np.stack([np.broadcast_to(np.asarray(v, dtype=float),
+                                                np.shape(values[0]) if np.ndim(values[0])
+                                                else ()) for v in values])
+            return list(np.tensordot(V.T, stacked, axes=1))
+
+        def f(xi, u):
+            return project(base._f(lift(xi), u))
+
+        def fj(xi, u):
+            rhs, jac = base._fj(lift(xi), u)
+            return project(rhs), (V.T @ np.asarray(jac, dtype=float) @ V).tolist()
+
+        out._f = f
+        out._fj = fj
+        out._b = lambda xi: project(base._b(lift(xi)))
+        out._bracket = lambda xi: project(base._bracket(lift(xi)))
+        return out
+
+    # -- numeric pieces ------------------------------------------------------------------------
+    def rhs(self, x, u) -> np.ndarray:
+        """``f(x, u)``."""
+        return np.asarray(self._f(list(x), float(u)), dtype=float)
+
+    def jacobian(self, x, u) -> np.ndarray:
+        """``∂f/∂x`` at ``(x, u)``."""
+        return np.asarray(self._fj(list(x), float(u))[1], dtype=float)
+
+    def input_field(self, x) -> np.ndarray:
+        """``b(x) = ∂f/∂u``."""
+        return np.asarray(self._b(list(x)), dtype=float)
+
+    def _many(self, function, states):
+        """Evaluate a compiled list-valued function at many states (constants broadcast)."""
+        columns = function(list(np.moveaxis(np.asarray(states), -1, 0)))
+        return np.stack([np.broadcast_to(np.asarray(c, dtype=float), states.shape[:-1])
+                         for c in columns], axis=-1)
+
+    # -- arcs ----------------------------------------------------------------------------------
+    def _arc(self, x, level, duration, with_stm: bool, dense: bool = False):
+        from scipy.integrate import solve_ivp
+
+        n = self.n
+        if with_stm:
+            def fun(t, y):
+                f, J = self._fj(list(y[:n]), level)
+                stm = np.asarray(J, dtype=float) @ y[n:].reshape(n, n)
+                return np.concatenate([np.asarray(f, dtype=float), stm.ravel()])
+            y0 = np.concatenate([x, np.eye(n).ravel()])
+        else:
+            def fun(t, y):
+                return np.asarray(self._f(list(y), level), dtype=float)
+            y0 = np.asarray(x, dtype=float)
+        if duration == 0:
+            return y0, None
+        run = solve_ivp(fun, (0.0, float(duration)), y0, method="DOP853", rtol=RTOL,
+                        atol=ATOL, dense_output=dense)
+        if not run.success:
+            raise InputError(f"integration of an arc failed: {run.message}")
+        return run.y[:, -1], run.sol
+
+    def propagate(self, x0, levels, durations):
+        """States at the arc boundaries (and no maps: the arcs are not affine)."""
+        nodes = [np.asarray(x0, dtype=float)]
+        for level, duration in zip(levels, durations, strict=True):
+            nodes.append(self._arc(nodes[-1], float(level), duration, False)[0])
+        return np.array(nodes), None
+
+    def endpoint(self, x0, levels, edges, jacobian: bool = True):
+        """``x(tf)`` and ``∂x(tf)/∂(t_1 … t_N, tf)`` from the state-transition matrices.
+
+        ``∂x(tf)/∂t_i = Φ(tf, t_i) [f(x(t_i), u_i) − f(x(t_i), u_{i+1})]`` and
+        ``∂x(tf)/∂tf = f(x(tf), u_{N+1})``.
+        """
+        levels = np.asarray(levels, dtype=float)
+        durations = np.diff(edges)
+        if not jacobian:
+            nodes, _ = self.propagate(x0, levels, durations)
+            return nodes[-1], None
+        n = self.n
+        x = np.asarray(x0, dtype=float)
+        nodes, stms = [x], []
+        for level, duration in zip(levels, durations, strict=True):
+            y, _ = self._arc(nodes[-1], float(level), duration, True)
+            nodes.append(y[:n])
+            stms.append(y[n:].reshape(n, n))
+        switches = len(levels) - 1
+        J = np.empty((n, switches + 1))
+        transition = np.eye(n)
+        for i in range(switches, 0, -1):
+            transition = transition @ stms[i]
+            jump = self.rhs(nodes[i], levels[i - 1]) - self.rhs(nodes[i], levels[i])
+            J[:, i - 1] = transition @ jump
+        J[:, switches] = self.rhs(nodes[-1], levels[-1])
+        return nodes[-1], J
+
+    def states_at(self, nodes, levels, edges, t) -> np.ndarray:
+        """States at arbitrary times, from each arc's dense output."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(levels) - 1)
+        out = np.empty((len(t), self.n))
+        for k in np.unique(index):
+            _, sol = self._arc(nodes[k], float(levels[k]), edges[k + 1] - edges[k], False,
+                               dense=True)
+            mask = index == k
+            out[mask] = nodes[k] if sol is None else sol(t[mask] - edges[k]).T
+        return out
+
+    def pontryagin(self, x0, levels, edges):
+        """The certificate's view of this system (see :class:`NonlinearPontryagin`)."""
+        return NonlinearPontryagin(self, x0, np.asarray(levels, dtype=float), edges)
+
+
+class NonlinearPontryagin:
+    """Co-states ``λ(t) = Φ(t, 0)^{-T} λ(0)`` along the computed trajectory."""
+
+    def __init__(self, dynamics: SymbolicDynamics, x0, levels, edges):
+        self.dyn = dynamics
+        self.levels = levels
+        self.edges = np.asarray(edges, dtype=float)
+        n = dynamics.n
+        self.nodes = [np.asarray(x0, dtype=float)]
+        self.stm_nodes = [np.eye(n)]  # Φ(t_k, 0)
+        self.solutions = []
+        for level, duration in zip(levels, np.diff(self.edges), strict=True):
+            y, sol = dynamics._arc(self.nodes[-1], float(level), duration, True, dense=True)
+            self.solutions.append(sol)
+            self.nodes.append(y[:n])
+            self.stm_nodes.append(y[n:].reshape(n, n) @ self.stm_nodes[-1])
+        self.nodes = np.array(self.nodes)
+
+    def _state_stm(self, arc: int, t):
+        n = self.dyn.n
+        tau = np.atleast_1d(np.asarray(t, dtype=float) - self.edges[arc])
+        sol = self.solutions[arc]
+        if sol is None:
+            y = np.tile(np.concatenate([self.nodes[arc], np.eye(n).ravel()]), (len(tau), 1))
+        else:
+            y = sol(tau).T
+        stm = y[:, n:].reshape(-1, n, n) @ self.stm_nodes[arc]
+        return y[:, :n], stm
+
+    def costate_rows(self) -> np.ndarray:
+        rows = np.empty((len(self.levels), self.dyn.n))
+        for i in range(1, len(self.levels)):
+            b = self.dyn.input_field(self.nodes[i])
+            rows[i - 1] = np.linalg.solve(self.stm_nodes[i], b)  # (Φ⁻¹ b)ᵀ λ0 = φ(t_i)
+        f_final = self.dyn.rhs(self.nodes[-1], self.levels[-1])
+        rows[-1] = np.linalg.solve(self.stm_nodes[-1], f_final)
+        return rows
+
+    def costates(self, stm, costate0) -> np.ndarray:
+        return np.linalg.solve(stm.transpose(0, 2, 1), np.broadcast_to(
+            costate0, (len(stm), len(costate0)))[..., None])[..., 0]
+
+    def sample(self, costate0, count: int = 256):
+        arcs = len(self.levels)
+        times = self.edges[:-1, None] + np.diff(self.edges)[:, None] * (
+            np.arange(count + 1) / count)
+        states = np.empty((arcs, count + 1, self.dyn.n))
+        costates = np.empty_like(states)
+        for k in range(arcs):
+            states[k], stm = self._state_stm(k, times[k])
+            costates[k] = self.costates(stm, costate0)
+        b = self.dyn._many(self.dyn._b, states)
+        u = np.broadcast_to(self.levels[:, None], states.shape[:2])
+        f = self.dyn._many(lambda cols: self.dyn._f(cols, u), states)
+        phi = np.sum(costates * b, axis=-1)
+        work = np.sum(costates * f, axis=-1)
+        return [(np.arange(arcs), count, times, phi, work, states, costates)]
+
+    def switch_slopes(self, costate0) -> np.ndarray:
+        """``φ'(t_i) = λ(t_i)ᵀ [a, b](x(t_i))`` (the control terms cancel)."""
+        slopes = np.empty(len(self.levels) - 1)
+        for i in range(1, len(self.levels)):
+            lam = np.linalg.solve(self.stm_nodes[i].T, costate0)
+            slopes[i - 1] = lam @ np.asarray(self.dyn._bracket(list(self.nodes[i])), float)
+        return slopes
+
+    def phi_at(self, arc: int, t: float, costate0) -> float:
+        x, stm = self._state_stm(arc, t)
+        lam = self.costates(stm, costate0)[0]
+        return float(lam @ self.dyn.input_field(x[0]))
+
+
+class NonlinearProblem:
+    """Steer ``x' = f(x, u)`` from ``x0`` to ``xf`` in minimum time (see TimeOptimalProblem)."""
+
+    is_linear = False
+
+    def __init__(self, dynamics: SymbolicDynamics, x0, xf, umax=1.0, umin=None, *,
+                 name=None, state_names=None, parameters=None, model=None):
+        from .problem import _matrix
+
+        n = dynamics.n
+        self.dynamics = dynamics
+        self.n = n
+        self.x0 = _matrix(x0, "x0", (n,))
+        self.xf = _matrix(xf, "xf", (n,))
+        umax = float(_matrix(umax, "umax", ()))
+        umin = -umax if umin is None else float(_matrix(umin, "umin", ()))
+        if not umin < umax:
+            raise InputError(f"`umin` must be smaller than `umax`, got umin={umin}, umax={umax}")
+        if np.array_equal(self.x0, self.xf):
+            raise InputError("`xf` equals `x0`: there is nothing to steer (minimum time is 0)")
+        self.umax, self.umin = umax, umin
+        self.name = name or "problem"
+        self.state_names = list(state_names or [f"x{i + 1}" for i in range(n)])
+        self.parameters = dict(parameters or {})
+        self.model = model
+        self.robust = None
+        self.output_matrix = np.eye(n)
+        self.output_offset = np.zeros(n)
+        self.output_names = list(self.state_names)
+        self.physical_outputs = n
+
+    def set_outputs(self, matrix, offset, names, physical: int) -> None:
+        """See :meth:`TimeOptimalProblem.set_outputs`."""
+        from .problem import TimeOptimalProblem
+
+        TimeOptimalProblem.set_outputs(self, matrix, offset, names, physical)
+
+    def linearization(self):
+        """The linear problem ``x' = A (x - x0) + B u`` at the start (for initial guesses)."""
+        from .problem import TimeOptimalProblem
+
+        A = self.dynamics.jacobian(self.x0, 0.0)
+        B = self.dynamics.input_field(self.x0)
+        return TimeOptimalProblem(A, B, self.x0, self.xf, self.umax, self.umin,
+                                  name=f"{self.name} (linearised)",
+                                  state_names=self.state_names)
+
+    def __repr__(self) -> str:
+        return f"NonlinearProblem(name={self.name!r}, n={self.n})"
+

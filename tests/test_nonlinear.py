@@ -1,0 +1,174 @@
+"""Nonlinear systems: the hard spring, independent checks, safety of model text, robustness."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import bangbang
+from bangbang import InputError
+from bangbang.cli import main
+from bangbang.nonlinear import NonlinearModel
+from bangbang.residual import residual_vibration
+from bangbang.robust import robustify
+
+MODEL = bangbang.models.get("hard-spring")
+EXAMPLE = Path(__file__).parents[1] / "examples" / "hard_spring.toml"
+
+
+def hard_spring_rhs(params, u):
+    m1, m2, k1, k2 = (params[k] for k in ("m1", "m2", "k1", "k2"))
+
+    def rhs(t, x):
+        d = x[0] - x[1]
+        force = k1 * d + k2 * d**3
+        return [x[2], x[3], (-force + u) / m1, force / m2]
+    return rhs
+
+
+def resimulate(control, params, method="Radau"):
+    """Integrate the equations of motion written out by hand, with another integrator."""
+    x = np.zeros(4)
+    edges = control.edges
+    for level, start, end in zip(control.levels, edges[:-1], edges[1:], strict=True):
+        x = solve_ivp(hard_spring_rhs(params, level), (start, end), x, method=method,
+                      rtol=1e-12, atol=1e-13).y[:, -1]
+    return x
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return bangbang.solve(MODEL.problem())
+
+
+def test_hard_spring_from_the_default_guess(nominal):
+    # no published values exist for this case (docs/nonlinear.md); checked independently below
+    assert nominal.success, nominal.message
+    assert len(nominal.switch_times) == 3 and nominal.certificate.scope == "local"
+    assert nominal.residual_norm <= 1e-10
+    assert nominal.final_time < bangbang.solve(bangbang.models.two_mass_spring()).final_time
+
+
+def test_resimulation_with_another_integrator_lands_on_the_target(nominal):
+    x = resimulate(nominal.control, MODEL.values())
+    assert np.linalg.norm(x - np.array([1.0, 1.0, 0.0, 0.0])) < 1e-9  # Radau at rtol 1e-12
+
+
+def test_a_nonlinear_model_of_linear_equations_reproduces_the_linear_solver():
+    linear_as_text = NonlinearModel(
+        "linear", ["x1", "x2", "v1", "v2"], "u", ["v1", "v2", "-k*(x1-x2) + u", "k*(x1-x2)"],
+        {"k": 1.0}, [0, 0, 0, 0], [1, 1, 0, 0])
+    sol = bangbang.solve(linear_as_text.problem())
+    exact = bangbang.solve(bangbang.models.two_mass_spring())
+    np.testing.assert_allclose(sol.switch_times, exact.switch_times, atol=1e-9)
+    np.testing.assert_allclose(sol.costate0, exact.costate0, atol=1e-7)
+
+
+def test_a_python_function_is_traced(nominal):
+    def rhs(x, u, p):
+        d = x["x1"] - x["x2"]
+        force = p["k1"] * d + p["k2"] * d**3
+        return [x["v1"], x["v2"], (u - force) / p["m1"], force / p["m2"]]
+
+    traced = NonlinearModel("traced", ["x1", "x2", "v1", "v2"], "u", rhs,
+                            MODEL.defaults, [0, 0, 0, 0], ["d", "d", 0, 0])
+    sol = bangbang.solve(traced.problem())
+    np.testing.assert_allclose(sol.switch_times, nominal.switch_times, atol=1e-10)
+
+
+def test_finite_differences_converge_too(nominal):
+    sol = bangbang.solve(MODEL.problem(), jacobian="fd")
+    assert sol.success
+    np.testing.assert_allclose(sol.switch_times, nominal.switch_times, atol=1e-8)
+
+
+def test_problem_file_gives_the_builtin_answer(capsys, nominal):
+    code = main(["solve", str(EXAMPLE), "--json", "-"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["certificate"]["scope"] == "local"
+    np.testing.assert_allclose(data["switch_times"], nominal.switch_times, atol=1e-12)
+
+
+def test_costates_satisfy_the_adjoint_equation(nominal):
+    """λ from Φ^{-T} λ0 against a direct integration of λ' = -(∂f/∂x)ᵀ λ along x(t)."""
+    dyn = nominal.problem.dynamics
+    t = np.linspace(0, nominal.switch_times[0], 5)
+    lam = nominal.costate(t)
+    run = solve_ivp(lambda s, y: -dyn.jacobian(nominal.state(s), 1.0).T @ y,
+                    (0, t[-1]), nominal.costate0, rtol=1e-11, atol=1e-12, t_eval=t)
+    np.testing.assert_allclose(run.y.T, lam, atol=1e-8)
+    assert np.max(np.abs(nominal.switching_function(nominal.switch_times))) < 1e-9
+
+
+BAD_MODELS = [
+    (dict(rhs=["v1", "v2", "q + u", "0"]), "unknown name `q`"),
+    (dict(rhs=["v1", "v2", "(x1 - ", "0"]), "syntax error"),
+    (dict(rhs=["v1", "v2", "u**2", "0"]), "not affine in the control"),
+    (dict(rhs=["v1", "v2", "sin(u)", "0"]), "not affine in the control"),
+    (dict(rhs=["v1", "v2", "u"]), "one entry per state"),
+    (dict(rhs=["v1", "v2", "__import__('os').system('true')", "0"]), "only the functions"),
+    (dict(rhs=["v1", "v2", "x1.real", "0"]), "attribute access"),
+    (dict(rhs=["v1", "v2", "(lambda: u)()", "0"]), "only the functions"),
+    (dict(control="x1"), "used twice"),
+    (dict(states=["x1", "x1", "v1", "v2"]), "distinct"),
+]
+
+
+@pytest.mark.parametrize(("change", "match"), BAD_MODELS, ids=[m for _, m in BAD_MODELS])
+def test_bad_models(change, match):
+    spec = dict(states=["x1", "x2", "v1", "v2"], control="u",
+                rhs=["v1", "v2", "-(x1-x2) + u", "x1-x2"])
+    spec.update(change)
+    with pytest.raises(InputError, match=match):
+        NonlinearModel("bad", spec["states"], spec["control"], spec["rhs"], {"k": 1.0},
+                       [0, 0, 0, 0], [1, 1, 0, 0])
+
+
+def test_injection_in_a_nonlinear_file_executes_nothing(capsys, tmp_path):
+    marker = tmp_path / "pwned"
+    text = EXAMPLE.read_text().replace(
+        '"v1", "v2",', f"\"__import__('pathlib').Path('{marker}').touch()\", \"v2\",")
+    path = tmp_path / "evil.toml"
+    path.write_text(text)
+    code = main(["solve", str(path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "only the functions" in err and not marker.exists()
+
+
+def test_conditions_command(capsys):
+    assert main(["conditions", "hard-spring"]) == 0
+    out = capsys.readouterr().out
+    assert "φ = ∂H/∂u = lambda3/m1" in out and "lambda3' = -∂H/∂v1 = -lambda1" in out
+    assert main(["conditions", "two-mass-spring", "--latex"]) == 0
+    assert r"\varphi = \frac{\partial H}{\partial u}" in capsys.readouterr().out
+    assert main(["conditions", "hub-appendages"]) == 2
+
+
+@pytest.fixture(scope="module")
+def robust_designs():
+    return {p: bangbang.solve(robustify(MODEL.problem(), p)) for p in ("k1", "k2")}
+
+
+@pytest.mark.parametrize("parameter", ["k1", "k2"])
+def test_robust_nonlinear_designs(robust_designs, nominal, parameter):
+    sol = robust_designs[parameter]
+    assert sol.success, sol.message
+    assert len(sol.switch_times) == 5 and sol.problem.robust["redundant_conditions"] == 2
+    h = 1e-3
+    params = MODEL.values()
+    plus = resimulate(sol.control, {**params, parameter: params[parameter] + h})
+    minus = resimulate(sol.control, {**params, parameter: params[parameter] - h})
+    assert np.max(np.abs(plus - minus) / (2 * h)) < 1e-5  # insensitive to first order
+    rows = residual_vibration(MODEL, sol.control, parameter, [1.2])
+    rows_nominal = residual_vibration(MODEL, nominal.control, parameter, [1.2])
+    assert rows_nominal[0].amplitude["x2"] >= 5 * rows[0].amplitude["x2"]
+
+
+def test_nonlinear_residual_energy_is_the_model_energy(nominal):
+    row = residual_vibration(MODEL, nominal.control, "k1", [1.2])[0]
+    x = resimulate(nominal.control, {**MODEL.values(), "k1": 1.2}, method="DOP853")
+    d = x[0] - x[1]
+    energy = 0.5 * (x[2] ** 2 + x[3] ** 2) + 0.5 * 1.2 * d**2 + 0.25 * d**4
+    assert row.energy == pytest.approx(energy, rel=1e-7)
