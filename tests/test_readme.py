@@ -68,3 +68,13 @@ def test_robust_doc_example_output_is_current(capsys):
     block = re.search(r"\$ bangbang solve two-mass-spring --robust k\n(.+?)```", doc,
                       re.S).group(1)
     assert same_output(block, out), out
+
+
+def test_nonlinear_doc_example_output_is_current(capsys):
+    from bangbang.cli import main
+
+    main(["solve", "hard-spring"])
+    out = capsys.readouterr().out
+    doc = (ROOT / "docs" / "nonlinear.md").read_text()
+    block = re.search(r"\$ bangbang solve hard-spring\n(.+?)```", doc, re.S).group(1)
+    assert same_output(block, out), out
