@@ -227,6 +227,8 @@ class NonlinearModel:
                           rf"\varphi = \frac{{\partial H}}{{\partial {u}}} = {show(phi)}"))
             lines.append(("control law", law))
             lines.append(("transversality", r"H(t_f) = 0"))
+            jac = sympy.Matrix(self.rhs).jacobian(self.x_symbols)
+            lines.append(("variational", rf"\dot\Phi = {show(jac)}\,\Phi"))
             return lines
         show = sympy.sstr
         lines = [("state", f"{x}' = {show(f)}")
@@ -236,6 +238,10 @@ class NonlinearModel:
                   for l, x in zip(lam, self.x_symbols, strict=True)]
         lines.append(("switching function", f"φ = ∂H/∂{u} = {show(phi)}"))
         lines.append(("control law", f"{u} = umax where φ < 0, {u} = umin where φ > 0"))
+        jac = sympy.Matrix(self.rhs).jacobian(self.x_symbols)
+        lines.append(("variational", f"Φ' = (∂f/∂x) Φ, ∂f/∂x = {show(jac.tolist())}"))
+        lines.append(("exact Jacobian", f"∂x(tf)/∂t_i = Φ(tf, t_i) (f(x(t_i), u_i) − "
+                                        f"f(x(t_i), u_i+1)), ∂x(tf)/∂tf = f(x(tf), u_N+1)"))
         lines.append(("transversality", "H(tf) = 0 (free final time; H is constant along an "
                                         "extremal, so H ≡ 0)"))
         return lines
