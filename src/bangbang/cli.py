@@ -406,6 +406,24 @@ def _conditions(args) -> int:
     return EXIT_OK
 
 
+def _reproduce(args) -> int:
+    from .report import reproduce
+
+    def progress(index, total, label, seconds):
+        print(f"[{index:>2}/{total}] {label} … ({seconds:.1f} s)", file=sys.stderr, flush=True)
+
+    summary = reproduce(args.out, force=args.force, quick=args.quick,
+                        comparison=False if args.no_compare else None, progress=progress)
+    certified = sum(summary["designs"].values())
+    print(f"report written to {summary['out']}/report.md and report.html "
+          f"({len(summary['files'])} files) in {summary['seconds']:.1f} s; "
+          f"{certified} of {len(summary['designs'])} designs certified")
+    for name, ok in summary["designs"].items():
+        if not ok:
+            print(f"  NOT certified: {name}")
+    return EXIT_OK if summary["all_certified"] else EXIT_FAILED
+
+
 def _check_writable(path: str, option: str) -> None:
     folder = Path(path).parent
     if not folder.is_dir():
@@ -468,6 +486,20 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--json", metavar="PATH|-", help="write the solution JSON ('-': stdout)")
     solve.add_argument("--plot", metavar="PATH", help="save the states/control figure (PNG)")
     solve.set_defaults(handler=_solve)
+
+    reproduce = commands.add_parser(
+        "reproduce", help="every table and figure of the paper, certified, in one report",
+        description="Regenerate Tables 1-6 and Figs. 3-9 of the paper with the certificate of "
+        "every design into report.md and a self-contained report.html.")
+    reproduce.add_argument("--out", default="bangbang-report", metavar="DIR",
+                           help="report folder (default ./bangbang-report)")
+    reproduce.add_argument("--force", action="store_true",
+                           help="write into a non-empty folder that is not a previous report")
+    reproduce.add_argument("--quick", action="store_true",
+                           help="reduced run (fewer rows, designs up to N = 2, no comparison)")
+    reproduce.add_argument("--no-compare", action="store_true",
+                           help="skip the comparison with direct methods")
+    reproduce.set_defaults(handler=_reproduce)
 
     conditions = commands.add_parser(
         "conditions", help="print H, the co-state equations and the switching function")

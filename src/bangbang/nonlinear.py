@@ -240,8 +240,8 @@ class NonlinearModel:
         lines.append(("control law", f"{u} = umax where φ < 0, {u} = umin where φ > 0"))
         jac = sympy.Matrix(self.rhs).jacobian(self.x_symbols)
         lines.append(("variational", f"Φ' = (∂f/∂x) Φ, ∂f/∂x = {show(jac.tolist())}"))
-        lines.append(("exact Jacobian", f"∂x(tf)/∂t_i = Φ(tf, t_i) (f(x(t_i), u_i) − "
-                                        f"f(x(t_i), u_i+1)), ∂x(tf)/∂tf = f(x(tf), u_N+1)"))
+        lines.append(("exact Jacobian", "∂x(tf)/∂t_i = Φ(tf, t_i) (f(x(t_i), u_i) − "
+                                        "f(x(t_i), u_i+1)), ∂x(tf)/∂tf = f(x(tf), u_N+1)"))
         lines.append(("transversality", "H(tf) = 0 (free final time; H is constant along an "
                                         "extremal, so H ≡ 0)"))
         return lines

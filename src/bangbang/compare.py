@@ -1,0 +1,173 @@
+"""Side-by-side comparison with the approaches our users have today.
+
+(a) ``bangbang``: shooting on the switch times plus the certificate;
+(b) a direct method: CasADi ``Opti``, free ``tf``, multiple shooting with RK4 on ``N``
+    intervals, IPOPT (optional extra ``bench``);
+(c) the parameter-optimisation approach of the paper's references [1–6]: minimise ``tf`` over
+    the switch times subject to the boundary conditions, with scipy's SLSQP (finite-difference
+    gradients, as in those references).
+
+All are measured in one run on the same machine, and their switch times are compared with the
+certified ones.  Only (a) proves optimality.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+__all__ = ["casadi_available", "compare", "direct_casadi", "parameter_optimisation"]
+
+
+def casadi_available() -> bool:
+    """True when CasADi can be imported (``pip install bangbang[bench]``)."""
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _switches_from_grid(values, horizon: float, umax: float, umin: float) -> np.ndarray:
+    """Switch times read off a grid control: where it crosses the middle level."""
+    cells = len(values)
+    centres = (np.arange(cells) + 0.5) * horizon / cells
+    shifted = np.asarray(values) - 0.5 * (umax + umin)
+    crossings = np.flatnonzero(np.sign(shifted[:-1]) * np.sign(shifted[1:]) < 0)
+    a, b = shifted[crossings], shifted[crossings + 1]
+    return centres[crossings] + (centres[crossings + 1] - centres[crossings]) * a / (a - b)
+
+
+def direct_casadi(problem, intervals: int, final_time_guess: float) -> dict:
+    """Multiple shooting with RK4 on ``intervals`` intervals, free tf, IPOPT."""
+    import casadi as ca
+
+    started = time.perf_counter()
+    A, B, n = problem.A, problem.B, problem.n
+    opti = ca.Opti()
+    X = opti.variable(n, intervals + 1)
+    U = opti.variable(1, intervals)
+    T = opti.variable()
+    opti.minimize(T)
+    dt = T / intervals
+    A_dm, B_dm = ca.DM(A), ca.DM(B)
+
+    def f(x, u):
+        return ca.mtimes(A_dm, x) + B_dm * u
+
+    for k in range(intervals):
+        x, u = X[:, k], U[0, k]
+        k1 = f(x, u)
+        k2 = f(x + dt / 2 * k1, u)
+        k3 = f(x + dt / 2 * k2, u)
+        k4 = f(x + dt * k3, u)
+        opti.subject_to(X[:, k + 1] == x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+    opti.subject_to(opti.bounded(problem.umin, U, problem.umax))
+    opti.subject_to(X[:, 0] == problem.x0)
+    opti.subject_to(X[:, intervals] == problem.xf)
+    opti.subject_to(T >= 1e-3)
+    opti.set_initial(T, final_time_guess)
+    opti.solver("ipopt", {"print_time": False},
+                {"print_level": 0, "sb": "yes", "max_iter": 3000})
+    try:
+        solution = opti.solve()
+        success = True
+    except RuntimeError:  # IPOPT did not converge: report the last iterate, marked
+        solution = opti.debug
+        success = False
+    final_time = float(solution.value(T))
+    values = np.asarray(solution.value(U)).reshape(-1)
+    return {"method": f"CasADi multiple shooting, RK4, N = {intervals}, IPOPT",
+            "seconds": time.perf_counter() - started, "final_time": final_time,
+            "switch_times": _switches_from_grid(values, final_time, problem.umax,
+                                                problem.umin),
+            "success": success, "proven": False}
+
+
+def parameter_optimisation(problem, guess) -> dict:
+    """Minimise tf over the switch times subject to x(tf) = xf (SLSQP, FD gradients)."""
+    from scipy.optimize import minimize
+
+    started = time.perf_counter()
+    levels = guess.levels
+    z0 = np.append(guess.switch_times, guess.final_time)
+
+    def boundary(z):
+        edges = np.concatenate([[0.0], z])
+        return problem.dynamics.endpoint(problem.x0, levels, edges, False)[0] - problem.xf
+
+    ordering = {"type": "ineq", "fun": lambda z: np.diff(np.concatenate([[0.0], z]))}
+    result = minimize(lambda z: z[-1], z0, method="SLSQP",
+                      constraints=[{"type": "eq", "fun": boundary}, ordering],
+                      options={"maxiter": 500, "ftol": 1e-12})
+    return {"method": "parameter optimisation (SLSQP on the switch times)",
+            "seconds": time.perf_counter() - started, "final_time": float(result.x[-1]),
+            "switch_times": result.x[:-1], "success": bool(result.success), "proven": False}
+
+
+def compare(cases, intervals=(50, 200, 800), *, include_casadi: bool | None = None) -> list:
+    """Run every method on every ``(label, problem[, solver][, intervals])`` case.
+
+    ``solver(problem) -> Solution`` replaces :func:`bangbang.solve` for a case (e.g. the
+    continuation over the modes of a flexible structure); ``intervals`` per case override the
+    grid sizes of the direct method.
+
+    Returns
+    -------
+    list of dict
+        One row per case and method: ``case``, ``method``, ``seconds``, ``tf_error``,
+        ``switch_error`` (largest, against the certified solution; NaN when the switch
+        counts differ), ``proven``, ``success``, ``ratio`` (time relative to bangbang).
+    """
+    from .initial import heuristic_guesses
+    from .solution import solve
+
+    if include_casadi is None:
+        include_casadi = casadi_available()
+    rows = []
+    for case in cases:
+        label, problem = case[0], case[1]
+        solver = case[2] if len(case) > 2 and case[2] is not None else solve
+        grid_sizes = case[3] if len(case) > 3 else intervals
+        samples = []
+        for _ in range(5):  # milliseconds: the median of five in-process runs, warm
+            started = time.perf_counter()
+            reference = solver(problem)
+            samples.append(time.perf_counter() - started)
+        ours = float(np.median(samples))
+        entries = [{"method": "bangbang (shooting + certificate; median of 5)", "seconds": ours,
+                    "final_time": reference.final_time, "switch_times": reference.switch_times,
+                    "success": reference.success, "proven": reference.success}]
+        guess = heuristic_guesses(problem)[0]
+        entries.append(parameter_optimisation(problem, guess))
+        if include_casadi:
+            entries += [direct_casadi(problem, N, guess.final_time) for N in grid_sizes]
+        for entry in entries:
+            times = np.asarray(entry["switch_times"])
+            same = len(times) == len(reference.switch_times)
+            rows.append({
+                "case": label, "method": entry["method"], "seconds": entry["seconds"],
+                "tf_error": abs(entry["final_time"] - reference.final_time),
+                "switch_error": float(np.max(np.abs(times - reference.switch_times)))
+                if same and len(times) else float("nan"),
+                "switches": len(times), "proven": entry["proven"],
+                "success": entry["success"], "ratio": entry["seconds"] / ours,
+            })
+    return rows
+
+
+def format_rows(rows) -> list[list[str]]:
+    """Table cells for :func:`compare` rows (header first)."""
+    table = [["case", "method", "wall time", "× bangbang", "|tf error|", "max switch error",
+              "optimality proven"]]
+    for r in rows:
+        if np.isnan(r["switch_error"]):
+            switch = f"— ({r['switches']} switches found)"
+        else:
+            switch = f"{r['switch_error']:.1e}"
+        note = "" if r["success"] else " (not converged)"
+        table.append([r["case"], r["method"] + note, f"{r['seconds']:.3g} s",
+                      f"{r['ratio']:.3g}", f"{r['tf_error']:.1e}", switch,
+                      "yes (certificate)" if r["proven"] else "no"])
+    return table

@@ -1,0 +1,379 @@
+"""``bangbang reproduce``: every table and figure of the paper, regenerated and certified.
+
+The report is a list of blocks (headings, paragraphs, tables, figures, code) rendered twice:
+as ``report.md`` with the figures as PNG files beside it, and as a self-contained
+``report.html`` with the figures embedded, for a browser.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["reproduce"]
+
+MARKER = ".bangbang-report"
+
+# published values (rounded as printed)
+LITERATURE_NOMINAL = ([1.0027, 2.1089, 3.2152], 4.2179, "Wie & Bernstein 1992; Liu & Wie 1992")
+LITERATURE_ROBUST = ([0.7124, 1.6563, 2.9330, 4.2096, 5.1536], 5.8660,
+                     "Liu & Wie 1992; Singh & Vadali 1994")
+
+
+class _Document:
+    def __init__(self):
+        self.blocks = []
+        self.figures = {}
+
+    def heading(self, text, level=2):
+        self.blocks.append(("heading", level, text))
+
+    def paragraph(self, text):
+        self.blocks.append(("paragraph", text))
+
+    def table(self, header, rows):
+        self.blocks.append(("table", [str(h) for h in header], [[str(c) for c in r] for r in rows]))
+
+    def code(self, text):
+        self.blocks.append(("code", text.rstrip("\n")))
+
+    def figure(self, name, figure, caption):
+        from .plotting import _pyplot
+
+        buffer = io.BytesIO()
+        figure.savefig(buffer, dpi=110, format="png")
+        _pyplot().close(figure)
+        self.figures[name] = buffer.getvalue()
+        self.blocks.append(("figure", name, caption))
+
+    def markdown(self) -> str:
+        out = []
+        for block in self.blocks:
+            kind = block[0]
+            if kind == "heading":
+                out.append("#" * block[1] + " " + block[2])
+            elif kind == "paragraph":
+                out.append(block[1])
+            elif kind == "table":
+                header, rows = block[1], block[2]
+                def cells(values):  # a bare | would end the cell
+                    return "| " + " | ".join(v.replace("|", "\\|") for v in values) + " |"
+                out.append(cells(header))
+                out.append("|" + "---|" * len(header))
+                out += [cells(row) for row in rows]
+            elif kind == "code":
+                out.append("```\n" + block[1] + "\n```")
+            elif kind == "figure":
+                out.append(f"![{block[2]}]({block[1]})\n\n*{block[2]}*")
+            out.append("")
+        return "\n".join(out)
+
+    def html(self, title: str) -> str:
+        parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+                 "</title><style>body{font-family:system-ui,sans-serif;max-width:980px;"
+                 "margin:2em auto;padding:0 1em;line-height:1.45}table{border-collapse:"
+                 "collapse;margin:1em 0;font-size:0.92em}td,th{border:1px solid #ccc;"
+                 "padding:3px 8px;text-align:right}th{background:#f3f3f3}pre{background:"
+                 "#f6f6f6;padding:0.8em;overflow-x:auto}img{max-width:100%}figcaption{"
+                 "color:#555;font-style:italic}</style></head><body>"]
+        for block in self.blocks:
+            kind = block[0]
+            if kind == "heading":
+                parts.append(f"<h{block[1]}>{html.escape(block[2])}</h{block[1]}>")
+            elif kind == "paragraph":
+                parts.append(f"<p>{_inline(block[1])}</p>")
+            elif kind == "table":
+                head = "".join(f"<th>{_inline(h)}</th>" for h in block[1])
+                body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
+                               for row in block[2])
+                parts.append(f"<table><tr>{head}</tr>{body}</table>")
+            elif kind == "code":
+                parts.append(f"<pre>{html.escape(block[1])}</pre>")
+            elif kind == "figure":
+                data = base64.b64encode(self.figures[block[1]]).decode("ascii")
+                parts.append(f"<figure><img alt='{html.escape(block[2])}' "
+                             f"src='data:image/png;base64,{data}'><figcaption>"
+                             f"{html.escape(block[2])}</figcaption></figure>")
+        parts.append("</body></html>")
+        return "\n".join(parts)
+
+
+def _inline(text: str) -> str:
+    """Escape, then render `code` spans (the only inline markup the report uses)."""
+    pieces = html.escape(text).split("`")
+    return "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(pieces))
+
+
+def _check_folder(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"`--out {out}` is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
+        raise InputError(
+            f"refusing to write into `{out}`: it is not empty and not a previous bangbang "
+            "report; choose another `--out` or add `--force`"
+        )
+
+
+def _cert(sol) -> str:
+    if sol.certificate is None:
+        return "not converged"
+    c = sol.certificate
+    return f"{'passed' if c.passed else 'FAILED'} ({c.scope})"
+
+
+def _times(values, digits=4) -> str:
+    return ", ".join(f"{v:.{digits}f}" for v in values)
+
+
+def reproduce(out: str | Path = "bangbang-report", *, force: bool = False, quick: bool = False,
+              comparison: bool | None = None,
+              progress: Callable[[int, int, str, float], None] | None = None) -> dict:
+    """Regenerate every table and figure of the paper into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Report folder (created; a non-empty folder that is not a previous report is refused
+        unless ``force``).
+    force : bool
+    quick : bool
+        A reduced run for tests: fewer Table 2 rows, designs up to N = 2 only, no comparison.
+    comparison : bool, optional
+        Run the peer comparison (default: when CasADi is installed and not ``quick``).
+    progress : callable, optional
+        ``progress(step, total, label, seconds_so_far)`` before each section.
+
+    Returns
+    -------
+    dict
+        ``out``, ``seconds``, ``designs`` (name → certified), ``all_certified``, ``files``.
+    """
+    import bangbang
+
+    from .compare import casadi_available, compare, format_rows
+    from .flexible import design_sequence
+    from .plotting import _pyplot, plot_control, plot_residual, plot_slews, plot_states
+    from .residual import residual_vibration, response
+    from .robust import robustify
+
+    out = Path(out)
+    _check_folder(out, force)
+    if comparison is None:
+        comparison = casadi_available() and not quick
+    started = time.perf_counter()
+    doc = _Document()
+    designs = {}
+    sections = ["Table 1", "Table 2", "Figs. 3–4", "Fig. 5", "Table 3 and Fig. 6",
+                "Figs. 7–8", "Tables 4–5", "Table 6 and Fig. 9", "certificates",
+                "peer comparison"]
+
+    def step(index):
+        if progress is not None:
+            progress(index + 1, len(sections), sections[index], time.perf_counter() - started)
+
+    plt = _pyplot()
+    tms = bangbang.models.get("two-mass-spring")
+    doc.heading("bangbang: the paper's tables and figures, reproduced", 1)
+    doc.paragraph("Rashidifar & Rashidifar, *Numerical approach for solving time and robust "
+                  "time optimal control problems*. Every design below was computed by "
+                  "shooting on the switch times and checked by the co-state BVP; the "
+                  f"certificate of each is listed at the end. bangbang {bangbang.__version__}.")
+
+    # Table 1 ----------------------------------------------------------------------------
+    step(0)
+    nominal = bangbang.solve(tms.problem())
+    designs["benchmark"] = nominal
+    literature, tf_lit, source = LITERATURE_NOMINAL
+    doc.heading("Table 1. Computed and literature switch times (benchmark)")
+    doc.paragraph("Two-mass-spring benchmark, m1 = m2 = k = 1, c = 0, d = 1, |u| <= 1. "
+                  f"Literature: {source}.")
+    rows = [[f"t{i + 1}", f"{t:.7f}", f"{lit:.4f}", f"{abs(round(t, 4) - lit):.0e}"]
+            for i, (t, lit) in enumerate(zip(nominal.switch_times, literature, strict=True))]
+    rows.append(["tf", f"{nominal.final_time:.7f}", f"{tf_lit:.4f}",
+                 f"{abs(round(nominal.final_time, 4) - tf_lit):.0e}"])
+    doc.table(["", "computed", "literature", "difference at printed digits"], rows)
+
+    # Table 2 ----------------------------------------------------------------------------
+    step(1)
+    doc.heading("Table 2. Algorithm parameters and iteration counts")
+    settings = [(1e-12, 1.0), (1e-12, 0.5)] if quick else [
+        (1e-6, 1.0), (1e-6, 0.5), (1e-9, 1.0), (1e-9, 0.5), (1e-12, 1.0), (1e-12, 0.5)]
+    rows = []
+    for tol, rho in settings:
+        exact = bangbang.solve(tms.problem(), tol=tol, step=rho, max_iter=500)
+        fd = bangbang.solve(tms.problem(), jacobian="fd", tol=tol, step=rho, fd_step=1e-7,
+                            max_iter=500)
+        rows.append([f"{tol:.0e}", f"{rho:g}", "1e-07", exact.iterations, fd.iterations,
+                     f"{fd.final_time:.9f}"])
+    doc.table(["tolerance", "ρ", "h (finite differences)", "iterations, exact Jacobian",
+               "iterations, finite differences", "tf"], rows)
+
+    # Figs. 3-4 --------------------------------------------------------------------------
+    step(2)
+    doc.heading("Figs. 3–4. Benchmark response, control and switching function")
+    doc.figure("fig3-states.png", plot_states(nominal).figure,
+               "Fig. 3: response of the two-mass-spring system to the time-optimal control")
+    doc.figure("fig4-control.png", plot_control(nominal).figure,
+               "Fig. 4: control u(t) and switching function φ(t) = λ3(t)")
+
+    # Fig. 5 -----------------------------------------------------------------------------
+    step(3)
+    doc.heading("Fig. 5. The nominal control on stiffer springs")
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+    t_end = 2.2 * nominal.final_time
+    for j, k in enumerate((1.0, 1.1, 1.2, 1.3)):
+        t, x = response(tms, nominal.control, {"k": k}, t_end)
+        for ax, index, name in ((axes[0], 0, "x1"), (axes[1], 1, "x2")):
+            ax.plot(t, x[:, index], color=plt.cm.viridis(j / 3), label=f"k = {k:g}")
+            ax.set_title(f"{name} under the nominal control")
+    for ax in axes:
+        ax.axvline(nominal.final_time, color="0.5", linestyle=":")
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+    doc.figure("fig5-nominal-on-k.png", fig, "Fig. 5: response to the nominal time-optimal "
+               "control for k = 1, 1.1, 1.2, 1.3")
+
+    # Table 3, Fig. 6 --------------------------------------------------------------------
+    step(4)
+    robust = bangbang.solve(robustify(tms.problem(), "k"))
+    designs["benchmark, robust to k"] = robust
+    literature, tf_lit, source = LITERATURE_ROBUST
+    doc.heading("Table 3. Robust time-optimal control switch times")
+    doc.paragraph(f"{robust.problem.robust['explanation']}. Literature: {source}.")
+    rows = [[f"t{i + 1}", f"{t:.7f}", f"{lit:.4f}"]
+            for i, (t, lit) in enumerate(zip(robust.switch_times, literature, strict=True))]
+    rows.append(["tf", f"{robust.final_time:.7f}", f"{tf_lit:.4f}"])
+    doc.table(["", "computed", "literature"], rows)
+    values = np.round(np.arange(0.7, 1.3001, 0.05), 10)
+    entries = [{"label": label, "control": sol.control, "designed_for": {},
+                "rows": residual_vibration(tms, sol.control, "k", values)}
+               for label, sol in (("nominal", nominal), ("robust to k", robust))]
+    table_rows = [[f"{v:.2f}", f"{a.amplitude['x2']:.4f}", f"{b.amplitude['x2']:.4f}",
+                   f"{a.energy:.2e}", f"{b.energy:.2e}"]
+                  for v, a, b in zip(values, entries[0]["rows"], entries[1]["rows"],
+                                     strict=True)]
+    doc.table(["k", "nominal |x2| after tf", "robust |x2| after tf", "nominal energy",
+               "robust energy"], table_rows)
+    doc.figure("fig6-residual.png", plot_residual(tms, entries, "k", values, {}),
+               "Fig. 6: residual vibration against k (top) and the response of x2 under the "
+               "nominal and the robust control (bottom)")
+
+    # Figs. 7-8 --------------------------------------------------------------------------
+    step(5)
+    hard = bangbang.models.get("hard-spring")
+    nonlinear = bangbang.solve(hard.problem())
+    designs["hard spring"] = nonlinear
+    doc.heading("Figs. 7–8. Nonlinear (hard spring) system")
+    doc.paragraph(f"k1 = k2 = m1 = m2 = 1, d = 1: switch times {_times(nonlinear.switch_times, 7)},"
+                  f" tf = {nonlinear.final_time:.7f} (no published values exist; checked by an "
+                  "independent re-simulation in the tests).")
+    for parameter in ([] if quick else ["k1", "k2"]):
+        designs[f"hard spring, robust to {parameter}"] = bangbang.solve(
+            robustify(hard.problem(), parameter))
+    doc.figure("fig7-nonlinear-states.png", plot_states(nonlinear).figure,
+               "Fig. 7: nonlinear system response to the time-optimal control")
+    doc.figure("fig8-nonlinear-control.png", plot_control(nonlinear).figure,
+               "Fig. 8: time-optimal control and switching function of the nonlinear system")
+
+    # Tables 4-5 -------------------------------------------------------------------------
+    step(6)
+    from .models.hub_appendages import UNITS
+
+    hub = bangbang.models.get("hub-appendages")
+    values_hub = hub.values()
+    data = hub.modal(values_hub, 10)
+    doc.heading("Tables 4–5. Hub with two appendages: data and modal quantities")
+    doc.paragraph("The paper's data come from its reference [4], which we do not have; these "
+                  "defaults are ours.")
+    doc.table(["quantity", "value"], [[k, f"{v:g} {UNITS[k]}"] for k, v in values_hub.items()])
+    doc.table(["i", "ω_i [rad/s]", "β_i"],
+              [[i, f"{w:.6f}", f"{b:.6f}"] for i, (w, b) in
+               enumerate(zip(data["frequencies"], data["participation"], strict=True))])
+
+    # Table 6, Fig. 9 --------------------------------------------------------------------
+    step(7)
+    slews = design_sequence(hub, values_hub, max_modes=2 if quick else 8)
+    for d in slews:
+        designs[f"hub, rigid + {d['modes']} modes"] = d["solution"]
+    doc.heading("Table 6. Time-optimal switch and final times for rigid + N modes")
+    rows = [[d["modes"], len(d["solution"].switch_times), _times(d["solution"].switch_times, 6),
+             f"{d['solution'].final_time:.6f}", f"{d['evaluation']['residual_energy']:.3e}"]
+            for d in slews[:3]]
+    doc.table(["N", "switches", "switch times [s]", "tf [s]",
+               "residual energy on rigid + 10 modes [J]"], rows)
+    if len(slews) > 3:
+        doc.paragraph("Continued to more modes (each design certified):")
+        doc.table(["N", "switches", "tf [s]", "shortest arc [ms]", "residual energy [J]"],
+                  [[d["modes"], len(d["solution"].switch_times),
+                    f"{d['solution'].final_time:.7f}",
+                    f"{1e3 * d['solution'].control.durations.min():.2f}",
+                    f"{d['evaluation']['residual_energy']:.2e}"] for d in slews])
+    doc.figure("fig9-hub-attitude.png", plot_slews(hub, values_hub, slews[:3], 10),
+               "Fig. 9: hub attitude under the designs u1, u2, u3 on the rigid + 10 mode model")
+
+    # certificates -------------------------------------------------------------------------
+    step(8)
+    doc.heading("Certificates of every design")
+    doc.paragraph("`global`: controllable linear system, so the certified control is the "
+                  "unique time-optimal one; `local`: nonlinear system, the necessary "
+                  "conditions hold.")
+    rows = []
+    for name, sol in designs.items():
+        c = sol.certificate
+        rows.append([name, len(sol.switch_times), f"{sol.final_time:.7f}",
+                     f"{sol.residual_norm:.1e}", _cert(sol),
+                     "—" if c is None else f"{c.sign_margin:.2g}",
+                     "—" if c is None else f"{c.max_abs_hamiltonian:.1e}"])
+    doc.table(["design", "switches", "tf", "‖x(tf) − xf‖", "certificate", "sign margin",
+               "max |H|"], rows)
+
+    # peer comparison ----------------------------------------------------------------------
+    step(9)
+    doc.heading("Peer comparison: direct transcription and parameter optimisation")
+    if comparison:
+        def hub_designer(problem):
+            return design_sequence(hub, problem.parameters, max_modes=2)[-1]["solution"]
+
+        cases = [("benchmark", tms.problem(), None, (50, 200, 800)),
+                 ("robust benchmark", robustify(tms.problem(), "k"), None, (50, 200)),
+                 ("hub, 2 modes", hub.problem(values_hub, modes=2), hub_designer, (50, 200))]
+        table = format_rows(compare(cases))
+        doc.paragraph("Measured side by side in this run. Direct method: CasADi `Opti`, free "
+                      "tf, multiple shooting with RK4, IPOPT; parameter optimisation: SLSQP "
+                      "on the switch times (the paper's references [1–6]). N = 800 is run on "
+                      "the benchmark only here, to keep the report under two minutes; "
+                      "`python benchmarks/compare_direct.py` runs every case at every N.")
+        doc.table(table[0], table[1:])
+    else:
+        doc.paragraph("CasADi is not installed, so the direct-method comparison was skipped: "
+                      "`pip install -e \".[bench]\"` and run `bangbang reproduce` again, or "
+                      "`python benchmarks/compare_direct.py`.")
+
+    seconds = time.perf_counter() - started
+    all_certified = all(sol.success for sol in designs.values())
+    doc.paragraph(f"Generated in {seconds:.1f} s; {sum(s.success for s in designs.values())} "
+                  f"of {len(designs)} designs certified.")
+
+    # write: files first, the marker last (a half-written folder is not a report)
+    from .io import write_atomic
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name, png in doc.figures.items():
+        write_atomic(out / name, png)
+    write_atomic(out / "report.md", doc.markdown())
+    write_atomic(out / "report.html", doc.html("bangbang report"))
+    write_atomic(out / MARKER, json.dumps({"bangbang": bangbang.__version__,
+                                           "seconds": seconds}) + "\n")
+    return {"out": str(out), "seconds": seconds, "all_certified": all_certified,
+            "designs": {k: bool(v.success) for k, v in designs.items()},
+            "files": sorted(["report.md", "report.html", *doc.figures])}

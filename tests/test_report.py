@@ -1,0 +1,44 @@
+"""`bangbang reproduce` on a reduced setting, so that it cannot silently break."""
+
+import re
+
+import pytest
+
+from bangbang.cli import main
+from bangbang.report import MARKER, reproduce
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    summary = reproduce(out, quick=True, force=True)
+    return out, summary
+
+
+def test_every_table_figure_and_certificate(report):
+    out, summary = report
+    assert summary["all_certified"] and len(summary["designs"]) >= 6
+    text = (out / "report.md").read_text()
+    for title in ("Table 1.", "Table 2.", "Figs. 3–4.", "Fig. 5.", "Table 3.", "Figs. 7–8.",
+                  "Tables 4–5.", "Table 6.", "Certificates of every design"):
+        assert title in text, title
+    for name in re.findall(r"\]\(([^)]+\.png)\)", text):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    assert "1.0026784" in text and "5.8659584" in text and "FAILED" not in text
+
+
+def test_html_is_self_contained(report):
+    out, _ = report
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 7 and "src='fig" not in page
+    assert "<table>" in page and "</html>" in page
+
+
+def test_refuses_a_foreign_folder_but_rewrites_a_report(tmp_path, capsys, report):
+    (tmp_path / "thesis.tex").write_text("precious")
+    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "refusing to write" in err and err.count("\n") == 1
+    assert (tmp_path / "thesis.tex").read_text() == "precious"
+    out, _ = report
+    assert (out / MARKER).exists()  # a previous report may be rewritten without --force
