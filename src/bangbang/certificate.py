@@ -164,11 +164,22 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             f"the co-state BVP has no solution (relative residual {costate_residual:.1e}): no λ"
             " makes φ vanish at every switch with H(tf) = 0"
         )
-    if len(rows) < problem.n:
-        reasons.append(
-            f"{len(switch_times)} switches give fewer co-state conditions than the {problem.n} "
-            "states: λ(0) is not unique and the certificate is not conclusive"
+    degenerate_note = ""
+    null = _null_space_of(rows)
+    if null.shape[1] and costate_residual <= COSTATE_RESIDUAL_TOL:
+        # fewer independent conditions than states (a degenerate structure): λ(0) ranges over
+        # λp + Z c, and the proof needs just one member of that family to satisfy the signs
+        costate0, found = _best_multiplier(context, costate0, null, levels, problem)
+        degenerate_note = (
+            f"; λ(0) is not unique ({null.shape[1]}-dimensional family: the structure has "
+            "fewer switches than generic), and a member satisfying the conditions was "
+            "selected by a linear program" if found else ""
         )
+        if not found:
+            reasons.append(
+                f"{len(switch_times)} switches leave λ(0) in a {null.shape[1]}-dimensional "
+                "family and no member of it has the right signs everywhere"
+            )
 
     # the grid: (arcs, count, times, φ, λᵀf, states, co-states) per group of equal-size arcs
     groups = context.sample(costate0)
@@ -238,6 +249,8 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
     passed = not reasons
     if not passed:
         statement = "no proof: the necessary conditions fail"
+    else:
+        statement += degenerate_note
     return Certificate(
         passed=passed,
         scope=scope,
@@ -336,3 +349,44 @@ class LinearPontryagin:
         """``φ(t)`` for ``t`` in arc ``arc``."""
         lam = self.dyn.costate_transition([t])[0] @ costate0
         return float(lam @ self.dyn.B)
+
+
+def _null_space_of(rows: np.ndarray) -> np.ndarray:
+    """Directions of λ(0) the co-state conditions leave free (relative rank test)."""
+    _, sigma, vt = np.linalg.svd(rows)
+    if sigma.size == 0:
+        return np.eye(rows.shape[1])
+    rank = int(np.sum(sigma > 1e-10 * sigma[0]))
+    return vt[rank:].T
+
+
+def _best_multiplier(context, particular, null, levels, problem):
+    """λ(0) = λp + Z c maximising the smallest signed φ on the arcs' central parts (an LP).
+
+    φ is linear in λ(0), so the samples of φ for λp and for each column of Z span the family.
+    Returns ``(λ(0), found)``: found is True when the best margin is positive.
+    """
+    from scipy.optimize import linprog
+
+    expected = np.where(levels == problem.umax, -1.0, 1.0)
+    columns = []
+    for vector in [particular, *null.T]:
+        parts = []
+        for arcs, count, _, phi, *_ in context.sample(vector):
+            trim = max(1, int(_MARGIN_TRIM * count))
+            parts.append((expected[arcs, None] * phi)[:, trim : count + 1 - trim].ravel())
+        columns.append(np.concatenate(parts))
+    base, directions = columns[0], np.column_stack(columns[1:])
+    scale = max(float(np.max(np.abs(base))), float(np.max(np.abs(directions))), 1e-300)
+    k = null.shape[1]
+    # maximise m subject to base + D c >= m (scaled), |c| bounded
+    cost = np.zeros(k + 1)
+    cost[-1] = -1.0
+    A_ub = np.hstack([-directions / scale, np.ones((len(base), 1))])
+    bound = 1e3 * max(1.0, float(np.linalg.norm(particular)))
+    result = linprog(cost, A_ub=A_ub, b_ub=base / scale,
+                     bounds=[(-bound, bound)] * k + [(None, None)], method="highs")
+    if result.status != 0:
+        return particular, False
+    c, margin = result.x[:-1], result.x[-1]
+    return particular + null @ c, bool(margin > TOUCH_TOL)

@@ -477,7 +477,8 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="make the final state insensitive to these parameters")
     solve.add_argument("--robust-order", type=int, metavar="K",
                        help="highest sensitivity order made to vanish (default 1)")
-    solve.add_argument("--init", choices=("auto", "heuristic", "lp"), default="auto",
+    solve.add_argument("--init", choices=("auto", "heuristic", "lp", "continuation"),
+                       default="auto",
                        help="where the structure comes from without a guess (default auto)")
     solve.add_argument("--modes", type=int, metavar="N",
                        help="hub-appendages: flexible modes in the design model (default 2)")

@@ -281,6 +281,39 @@ class SymbolicDynamics:
         self._bracket = sympy.lambdify([x], list(bracket), modules="numpy", cse=True)
         self.constant_input = all(not sympy.sympify(e).free_symbols for e in inputs)
 
+    def blended(self, x0, weight: float) -> SymbolicDynamics:
+        """``(1 − w) f(x, u) + w (f(x0, 0) + A (x − x0) + B u)``: a homotopy from the
+        linearisation at ``x0`` (``w = 1``) to the true field (``w = 0``)."""
+        x0 = np.asarray(x0, dtype=float)
+        A, B = self.jacobian(x0, 0.0), self.input_field(x0)
+        f0 = self.rhs(x0, 0.0)
+        base, w = self, float(weight)
+        out = SymbolicDynamics.__new__(SymbolicDynamics)
+        out.model, out.n, out.constant_input = self.model, self.n, self.constant_input
+
+        def stack(values, tail):
+            return np.stack([np.broadcast_to(np.asarray(v, dtype=float), tail) for v in values])
+
+        def f(x, u):  # x: n numbers, or n arrays of one shape (vectorised sampling)
+            X = np.asarray(x, dtype=float)
+            tail, ones = X.shape[1:], (1,) * (X.ndim - 1)
+            linear = (f0.reshape(-1, *ones) + np.tensordot(A, X - x0.reshape(-1, *ones), 1)
+                      + B.reshape(-1, *ones) * u)
+            return list((1 - w) * stack(base._f(x, u), tail) + w * linear)
+
+        def fj(x, u):
+            _, jac = base._fj(x, u)
+            return f(x, u), ((1 - w) * np.asarray(jac, dtype=float) + w * A).tolist()
+
+        def b(x):
+            X = np.asarray(x, dtype=float)
+            tail, ones = X.shape[1:], (1,) * (X.ndim - 1)
+            return list((1 - w) * stack(base._b(x), tail) + w * B.reshape(-1, *ones))
+
+        out._f, out._fj, out._b = f, fj, b
+        out._bracket = base._bracket  # only the certificate uses it, at w = 0
+        return out
+
     def restricted(self, basis: np.ndarray, offset: np.ndarray) -> SymbolicDynamics:
         """The same system on the invariant affine subspace ``z = offset + basis @ ξ``.
 

@@ -188,6 +188,10 @@ class Solution:
 
         return plot_solution(self, path)
 
+    def _note(self, text: str) -> Solution:
+        self.message += f" {text}"
+        return self
+
     def to_dict(self) -> dict:
         """The solution in the JSON schema of DESIGN.md §3 (plus extra fields)."""
         robust = getattr(self.problem, "robust", None) or {"parameters": [], "order": 0}
@@ -270,7 +274,9 @@ def _as_guess(guess) -> BangBang:
     )
 
 
-INIT_METHODS = ("auto", "heuristic", "lp")
+INIT_METHODS = ("auto", "heuristic", "lp", "continuation")
+#: How many pulse-pair variants of the LP structure are tried (see `_split_variant`).
+_SPLIT_VARIANTS = 3
 #: Newton budget of the quick first heuristic try under ``init="auto"``: a good guess
 #: converges in a handful of iterations, a poor one is better replaced by the LP.
 _QUICK_ITERATIONS = 25
@@ -280,8 +286,23 @@ def _attempt(problem, candidate, settings, max_iter=None):
     options = dict(settings)
     if max_iter is not None:
         options["max_iter"] = min(options["max_iter"], max_iter)
-    shooting = shoot(problem, candidate.levels, candidate.switch_times, candidate.final_time,
-                     **options)
+    if problem.is_linear and len(candidate.switch_times) > problem.n - 1:
+        # more switches than states - 1: the state BVP alone is under-determined; solve the
+        # combined state and co-state BVP from the co-states that fit the guess best
+        from .certificate import LinearPontryagin
+        from .shooting import shoot_extremal
+
+        rows = LinearPontryagin(problem.dynamics, problem.x0, candidate.levels,
+                                candidate.edges).costate_rows()
+        rhs = np.zeros(len(rows))
+        rhs[-1] = -1.0
+        costate0 = np.linalg.lstsq(rows, rhs, rcond=None)[0]
+        shooting = shoot_extremal(problem, candidate.levels, candidate.switch_times,
+                                  candidate.final_time, costate0, step=options["step"],
+                                  tol=options["tol"], max_iter=options["max_iter"])
+    else:
+        shooting = shoot(problem, candidate.levels, candidate.switch_times,
+                         candidate.final_time, **options)
     certificate = None
     if shooting.converged:
         certificate = certify(problem, shooting.levels, shooting.switch_times,
@@ -302,6 +323,23 @@ def _from_linearisation(problem, init, settings):
         raise SolveError(f"the linearised problem did not converge: {linear.message}")
     return linear.control, {"linearised_final_time": linear.final_time,
                             "linearised_init": linear.init.get("method")}
+
+
+def _split_variant(problem, lp_result, rank: int):
+    """The LP structure with its ``rank``-th switch (nearest mid-maneuver first) split in three.
+
+    Only for structures with fewer switches than states minus one, where a pair of arcs
+    shorter than a grid cell may have been merged away.
+    """
+    from .errors import SolveError
+    from .flexible import split_switch
+
+    guess, details = lp_result
+    if len(guess.switch_times) >= problem.n - 1 or rank >= len(guess.switch_times):
+        raise SolveError("no split variant needed")
+    order = np.argsort(np.abs(guess.switch_times - 0.5 * guess.final_time), kind="stable")
+    cell = details["grid_final_time"] / details["cells"]
+    return split_switch(guess, int(order[rank]), cell), {**details, "split": int(order[rank])}
 
 
 def _nonlinear_heuristic(problem, settings, rank: int):
@@ -358,8 +396,10 @@ def solve(
     problem : TimeOptimalProblem
     guess : BangBang or mapping, optional
         Levels, switch times and final time to start from (then ``init`` is not used).
-    init : {"auto", "heuristic", "lp"}
-        Where the structure and the first switch times come from without a guess:
+    init : {"auto", "heuristic", "lp", "continuation"}
+        Where the structure and the first switch times come from without a guess
+        (``"continuation"``: a homotopy from an easy problem, see
+        :func:`bangbang.continuation.homotopy_problem`):
         ``"heuristic"`` tries evenly spaced switches around the rigid-body time
         (:func:`bangbang.initial.heuristic_guesses`); ``"lp"`` reads them off a linear program
         on a fine grid (:func:`bangbang.initial.lp_guess`); ``"auto"`` tries the best
@@ -389,6 +429,17 @@ def solve(
     started = time.perf_counter()
     settings = {"jacobian": jacobian, "step": step, "tol": tol, "max_iter": max_iter,
                 "fd_step": fd_step}
+    if init == "continuation" and guess is None:
+        from .continuation import continuation, homotopy_problem
+
+        try:
+            solution, path = continuation(homotopy_problem(problem), 0.0, 1.0, **settings)
+        except SolveError as exc:
+            return solve(problem, init="auto", **settings)._note(f"(continuation: {exc})")
+        solution.init["path"] = [[float(s), float(tf), int(k)] for s, tf, k in path]
+        solution.init["requested"] = "continuation"
+        solution.solve_time = time.perf_counter() - started
+        return solution
     # plan: (label, candidate or a function making one, iteration cap)
     if guess is not None:
         plan = [("user", _as_guess(guess), None)]
@@ -398,13 +449,24 @@ def solve(
                   _QUICK_ITERATIONS) for k in range(3)]
     else:
         heuristic = heuristic_guesses(problem)
-        lp = ("lp", lambda: lp_guess(problem), None)
+        lp_cache: list = []
+
+        def from_lp():
+            if not lp_cache:
+                lp_cache.append(lp_guess(problem))
+            return lp_cache[0]
+
+        lp = [("lp", from_lp, None)]
+        # near-degenerate structures: the LP may merge a pair of very short arcs; split each
+        # of its switches into a pulse pair (nearest mid-maneuver first)
+        lp += [(f"lp-split-{k}", lambda k=k: _split_variant(problem, from_lp(), k),
+                _QUICK_ITERATIONS) for k in range(_SPLIT_VARIANTS)]
         if init == "heuristic":
             plan = [("heuristic", g, None) for g in heuristic]
         elif init == "lp":
-            plan = [lp]
+            plan = lp
         else:
-            plan = [("heuristic", heuristic[0], _QUICK_ITERATIONS), lp]
+            plan = [("heuristic", heuristic[0], _QUICK_ITERATIONS), *lp]
             plan += [("heuristic", g, None) for g in heuristic[1:]]
     best = None
     tried = []
@@ -418,6 +480,15 @@ def solve(
                 continue
         shooting, certificate = _attempt(problem, candidate, settings, cap)
         tried.append(label)
+        if certificate is not None and not certificate.passed and certificate.violations:
+            from .structure import repair
+
+            repaired = repair(problem, BangBang(shooting.levels, shooting.switch_times,
+                                                shooting.final_time), certificate,
+                              tol=tol, max_iter=max_iter)
+            if repaired is not None:
+                shooting, certificate, rounds = repaired
+                details = {**details, "repaired": rounds}
         init_info = {"method": label, "requested": "user" if guess is not None else init,
                      "attempts": len(tried), **details}
         solution = Solution(problem, shooting, certificate, init_info,

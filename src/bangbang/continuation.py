@@ -1,0 +1,141 @@
+"""Continuation (homotopy) in a scalar: each step warm-started from the last, with step control.
+
+``continuation(build, start, stop)`` solves ``build(start)`` from scratch, then walks to
+``build(stop)`` reusing the previous switch times as the guess.  A step that fails is halved;
+a step that converges in few iterations lets the next one grow.  Used for parameter sweeps
+(displacement, stiffness, …), for ``--init continuation`` (a homotopy in the target for linear
+problems, in the strength of the nonlinearity for nonlinear ones), and by the flexible-structure
+designer (in the number of modes, see :mod:`bangbang.flexible`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .errors import SolveError
+
+__all__ = ["continuation", "homotopy_problem", "sweep"]
+
+_MIN_STEP = 1e-4  # as a fraction of |stop - start|
+
+
+def continuation(build: Callable[[float], object], start: float, stop: float, *,
+                 guess=None, first_step: float = 0.25, certify_steps: bool = False,
+                 **settings):
+    """Follow the time-optimal control from ``build(start)`` to ``build(stop)``.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(s) -> problem``.
+    start, stop : float
+    guess : BangBang, optional
+        A guess for ``build(start)``; otherwise it is solved with ``init="auto"``.
+    first_step : float
+        First step as a fraction of ``stop - start``.
+    certify_steps : bool
+        Require every intermediate solution to be certified (default: only converged; the
+        final one is always certified).
+    **settings
+        Passed to :func:`bangbang.solve`.
+
+    Returns
+    -------
+    solution : Solution
+        At ``stop``.
+    path : list of (s, final_time, switches)
+        The accepted steps.
+    """
+    from .solution import solve
+
+    span = stop - start
+    current = solve(build(start), guess, **settings) if guess is not None else solve(
+        build(start), **settings)
+    if not current.converged:
+        raise SolveError(f"continuation could not start at {start:g}: {current.message}")
+    s, step = start, first_step * span
+    path = [(s, current.final_time, len(current.switch_times))]
+    while (stop - s) * np.sign(span) > 1e-12 * abs(span):
+        trial = s + step if abs(stop - (s + step)) > 1e-12 * abs(span) and (
+            stop - (s + step)) * np.sign(span) > 0 else stop
+        attempt = solve(build(trial), current.control, **settings)
+        accepted = attempt.success if (certify_steps or trial == stop) else attempt.converged
+        if accepted:
+            s, current = trial, attempt
+            path.append((s, current.final_time, len(current.switch_times)))
+            if attempt.iterations <= 4:
+                step *= 2
+        else:
+            step *= 0.5
+            if abs(step) < _MIN_STEP * abs(span):
+                raise SolveError(
+                    f"continuation stalled at {s:g} (next step failed: {attempt.message}); the "
+                    "structure probably changes there"
+                )
+    current.init = {**current.init, "method": "continuation", "steps": len(path) - 1}
+    return current, path
+
+
+def homotopy_problem(problem) -> Callable[[float], object]:
+    """``build(s)`` from an easy problem (s = 0) to ``problem`` (s = 1).
+
+    Linear: the target moves from 5 % of the way to all of it, ``xf(s) = x0 + (0.05 + 0.95 s)
+    (xf − x0)``.  Nonlinear: the vector field is blended from the linearisation at the start
+    to the true one, ``f_s = (1 − s) f_lin + s f``.
+    """
+    from .problem import TimeOptimalProblem
+
+    if problem.is_linear:
+        def build(s):
+            fraction = 0.05 + 0.95 * s
+            built = TimeOptimalProblem(
+                problem.A, problem.B, problem.x0, problem.x0 + fraction * (problem.xf - problem.x0),
+                problem.umax, problem.umin, name=problem.name, state_names=problem.state_names,
+                parameters=problem.parameters, model=problem.model)
+            built.robust = problem.robust
+            built.set_outputs(problem.output_matrix, problem.output_offset,
+                              problem.output_names, problem.physical_outputs)
+            return built
+        return build
+
+    from .nonlinear import NonlinearProblem
+
+    def build(s):
+        if s >= 1.0:
+            return problem
+        dynamics = problem.dynamics.blended(problem.x0, 1.0 - s)
+        return NonlinearProblem(dynamics, problem.x0, problem.xf, problem.umax, problem.umin,
+                                name=problem.name, state_names=problem.state_names,
+                                parameters=problem.parameters, model=problem.model)
+    return build
+
+
+def sweep(build: Callable[[float], object], values, **settings) -> list:
+    """Solutions at each of ``values`` (in order), each warm-started from the previous one,
+    with intermediate values inserted by :func:`continuation` where a direct step fails; a
+    value that still fails is solved from scratch.
+    """
+    from .solution import solve
+
+    results = []
+    previous = None
+    for value in values:
+        solution = None
+        if previous is not None:
+            attempt = solve(build(value), previous[1].control, **settings)
+            if attempt.success:
+                solution = attempt
+            else:
+                try:
+                    solution, _ = continuation(build, previous[0], value,
+                                               guess=previous[1].control, **settings)
+                except SolveError:
+                    solution = None
+        if solution is None or not solution.success:
+            solution = solve(build(value), **settings)
+        results.append(solution)
+        previous = (value, solution) if solution.success else previous
+    return results
+

@@ -1,0 +1,143 @@
+"""No guesses needed: degenerate structures, repair, continuation, random chains."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.optimize import linprog
+
+import bangbang
+from bangbang.continuation import continuation, sweep
+
+MODEL = bangbang.models.get("two-mass-spring")
+D_STAR = (2 * np.pi / np.sqrt(2)) ** 2 / 2  # rigid-body time 2 sqrt(2d) = two periods
+
+
+def reaches_target(problem, control, tol=1e-9):
+    """DOP853 through each arc: an independent check of the boundary conditions."""
+    x = problem.x0
+    edges = control.edges
+    for level, start, end in zip(control.levels, edges[:-1], edges[1:], strict=True):
+        x = solve_ivp(lambda t, x, u=level: problem.A @ x + problem.B * u, (start, end), x,
+                      method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+    return np.linalg.norm(x - problem.xf) < tol
+
+
+def reachable_on_a_grid(problem, horizon, steps=300):
+    """Zero-order-hold LP feasibility: is the target reachable in `horizon`?"""
+    M = np.zeros((problem.n + 1, problem.n + 1))
+    M[: problem.n, : problem.n], M[: problem.n, problem.n] = problem.A, problem.B
+    from scipy.linalg import expm
+
+    E = expm(M * horizon / steps)
+    Phi, Gamma = E[: problem.n, : problem.n], E[: problem.n, problem.n]
+    columns = np.empty((problem.n, steps))
+    column = Gamma
+    for k in range(steps - 1, -1, -1):
+        columns[:, k] = column
+        column = Phi @ column
+    target = problem.xf - expm(problem.A * horizon) @ problem.x0  # minus the free response
+    scale = np.abs(columns).max(axis=1)
+    result = linprog(np.zeros(steps), A_eq=columns / scale[:, None],
+                     b_eq=target / scale, bounds=[(problem.umin, problem.umax)] * steps,
+                     method="highs")
+    return result.status == 0
+
+
+@pytest.mark.parametrize("d", [0.1, 0.5, 2.0, 5.0, 9.7, 9.9, 10.1, 12.0, 20.0])
+def test_displacement_sweep_points_need_no_guess(d):
+    sol = bangbang.solve(MODEL.problem(d=d))
+    assert sol.success, sol.message
+    assert reaches_target(sol.problem, sol.control)
+
+
+@pytest.mark.slow
+def test_full_displacement_sweep():
+    values = np.round(np.arange(0.1, 20.0001, 0.1), 10)
+    assert all(s.success for s in (bangbang.solve(MODEL.problem(d=d)) for d in values))
+
+
+def test_warm_started_sweep():
+    values = np.round(np.arange(9.0, 11.0001, 0.1), 10)
+    results = sweep(lambda d: MODEL.problem(d=d), values)
+    assert all(s.success for s in results)
+    tf = [s.final_time for s in results]
+    assert np.all(np.diff(tf) > 0)  # farther takes longer
+
+
+def test_exactly_degenerate_structure_is_certified_with_one_switch():
+    sol = bangbang.solve(MODEL.problem(d=D_STAR), bangbang.BangBang([1, -1], [4.4], 8.9))
+    assert sol.success and len(sol.switch_times) == 1
+    assert "not unique" in sol.certificate.statement
+    assert sol.final_time == pytest.approx(2 * np.sqrt(2 * D_STAR), abs=1e-10)
+    # nothing reaches the target noticeably sooner on a fine grid
+    assert not reachable_on_a_grid(sol.problem, 0.99 * sol.final_time)
+
+
+@pytest.mark.parametrize(("x0", "switches"), [(2.7, 2), (4.4, 3), (7.3, 4), (13.7, 7)])
+def test_oscillator_from_far_away_has_more_switches_than_states(x0, switches):
+    """x'' + x = u from (x0, 0): the optimum has arcs of exactly π between its switches
+    (Pontryagin et al. 1962, Ch. 1), more switches than n - 1 = 1: the combined state and
+    co-state BVP is solved."""
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [x0, 0], [0, 0])
+    sol = bangbang.solve(problem)
+    assert sol.success and len(sol.switch_times) == switches, sol.message
+    np.testing.assert_allclose(np.diff(sol.switch_times), np.pi, atol=1e-9)
+    assert reaches_target(problem, sol.control)
+    assert not reachable_on_a_grid(problem, 0.98 * sol.final_time)
+
+
+def test_a_user_structure_with_too_few_switches_is_never_passed_off_as_optimal():
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [3, 0], [0, 0])
+    sol = bangbang.solve(problem, bangbang.BangBang([1, -1], [2.6], 7.6))
+    assert sol.converged and not sol.success and sol.certificate.violations
+    assert bangbang.solve(problem).final_time < sol.final_time  # the optimum is faster
+
+
+@pytest.mark.parametrize("name", ["two-mass-spring", "hard-spring"])
+def test_init_continuation(name):
+    problem = bangbang.models.get(name).problem()
+    sol = bangbang.solve(problem, init="continuation")
+    direct = bangbang.solve(problem)
+    assert sol.success and sol.init["method"] == "continuation" and sol.init["steps"] >= 2
+    np.testing.assert_allclose(sol.switch_times, direct.switch_times, atol=1e-9)
+
+
+def test_continuation_in_a_stiffness_with_step_control():
+    solution, path = continuation(lambda k: MODEL.problem(k=k), 1.0, 4.0)
+    assert solution.success and path[-1][0] == 4.0
+    direct = bangbang.solve(MODEL.problem(k=4.0))
+    assert solution.final_time == pytest.approx(direct.final_time, abs=1e-10)
+
+
+def chain(masses, springs, distance):
+    count = len(masses)
+    n = 2 * count
+    A = np.zeros((n, n))
+    A[:count, count:] = np.eye(count)
+    for i, k in enumerate(springs):  # spring between masses i and i + 1
+        for a, b in ((i, i + 1), (i + 1, i)):
+            A[count + a, a] -= k / masses[a]
+            A[count + a, b] += k / masses[a]
+    B = np.zeros(n)
+    B[count] = 1 / masses[0]
+    xf = np.concatenate([np.full(count, distance), np.zeros(count)])
+    return bangbang.TimeOptimalProblem(A, B, np.zeros(n), xf, name=f"chain of {count}")
+
+
+@settings(max_examples=25)
+@given(st.integers(1, 4).flatmap(lambda m: st.tuples(
+    st.lists(st.floats(0.5, 2.0), min_size=m, max_size=m),
+    st.lists(st.floats(0.5, 2.0), min_size=m - 1, max_size=m - 1),
+    st.floats(0.2, 3.0))))
+def test_random_chains_are_solved_and_every_success_is_right(case):
+    masses, springs, distance = case
+    problem = chain(masses, springs, distance)
+    sol = bangbang.solve(problem)
+    assert sol.success, sol.message  # every chain is solved and certified with no guess
+    # a success is never a wrong answer: the target is reached (independent integrator),
+    # the certificate holds, and no control on a fine grid gets there 3 % sooner
+    assert sol.certificate.passed and reaches_target(problem, sol.control)
+    assert not reachable_on_a_grid(problem, 0.97 * sol.final_time)
+    assert len(sol.switch_times) == problem.n - 1 or "not unique" in sol.certificate.statement
