@@ -243,6 +243,7 @@ class Solution:
             f"  Newton        {self.iterations} iterations ({self.shooting.jacobian} Jacobian),"
             f" ‖x(tf) - xf‖ = {self.residual_norm:.1e}"
         )
+        lines.append(f"  start         {_describe_start(self.init)}")
         if self.certificate is not None:
             c = self.certificate
             lam = ", ".join(f"{v:.6g}" for v in c.costate0)
@@ -259,6 +260,30 @@ class Solution:
             f"Solution(success={self.success}, final_time={self.final_time:.10g}, "
             f"switch_times={self.switch_times.tolist()})"
         )
+
+
+def _describe_start(init: dict) -> str:
+    """One line on where the structure and the first switch times came from."""
+    method = init.get("method", "?")
+    words = {
+        "user": "the given guess",
+        "heuristic": "evenly spaced switches around the rigid-body time (heuristic)",
+        "lp": "a linear program on a zero-order-hold grid",
+        "linearisation": "the certified optimum of the linearised problem",
+        "continuation": "continuation",
+    }
+    text = words.get(method, method)
+    if method.startswith("lp-split"):
+        text = "the LP structure with a switch split into a pulse pair"
+    if "cells" in init:
+        text += f" ({init['cells']} cells, {init['lp_solves']} LP solves)"
+    if "steps" in init:
+        text += f" ({init['steps']} steps)"
+    if init.get("repaired"):
+        text += f", repaired in {init['repaired']} round(s)"
+    if init.get("attempts", 1) > 1:
+        text += f"; start {init['attempts']} of those tried"
+    return text
 
 
 def _as_guess(guess) -> BangBang:
