@@ -115,6 +115,48 @@ def _continue(problem, previous: BangBang, omega: float, settings: dict) -> Solu
     return None
 
 
+def _dual_start(problem, previous: BangBang, settings: dict) -> Solution | None:
+    """The N-mode design from the dual of one LP at the N−1 design's time.
+
+    More conditions cannot shorten the optimum, so ``tf(N−1)·(1 − 1e-9)`` is too short for the
+    N-mode problem and the reach LP's dual there is a co-state estimate (see
+    :func:`bangbang.initial.lp_dual_structure`).  The grid is fine only around the previous
+    design's switches: a twentieth of the new mode's period there, coarse elsewhere.
+    """
+    from .certificate import certify
+    from .errors import SolveError
+    from .initial import lp_dual_structure
+    from .shooting import shoot, shoot_extremal
+
+    horizon = previous.final_time * (1 - 1e-9)
+    first, last = previous.switch_times[0], previous.switch_times[-1]
+    margin = 0.1 * (last - first) + 1e-3 * horizon
+    omega = float(problem.modal_data["frequencies"][problem.modes])
+    fine = min(2 * math.pi / omega / 20, 0.25 * float(np.min(previous.durations)))
+    edges = np.unique(np.concatenate([
+        np.linspace(0.0, max(first - margin, 0.0), 60),
+        np.arange(max(first - margin, 0.0), min(last + margin, horizon), fine),
+        np.linspace(min(last + margin, horizon), horizon, 60)]))
+    try:
+        guess, costate0 = lp_dual_structure(problem, horizon, edges)
+    except SolveError:
+        return None
+    options = {k: settings[k] for k in ("tol", "max_iter") if k in settings}
+    if len(guess.switch_times) > problem.n - 1:
+        shooting = shoot_extremal(problem, guess.levels, guess.switch_times, guess.final_time,
+                                  costate0, **options)
+    else:
+        shooting = shoot(problem, guess.levels, guess.switch_times, guess.final_time,
+                         **options)
+    if not shooting.converged:
+        return None
+    certificate = certify(problem, shooting.levels, shooting.switch_times, shooting.final_time)
+    solution = Solution(problem, shooting, certificate,
+                        {"method": "lp-dual", "from_modes": problem.modes - 1,
+                         "cells": len(edges) - 1}, 0.0, dict(settings))
+    return solution if solution.success else None
+
+
 def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
                     max_modes: int = 2, assumed_modes: int = 10, **settings) -> list[dict]:
     """Certified designs for rigid + 0, 1, …, ``max_modes`` modes, each evaluated on the full
@@ -152,7 +194,17 @@ def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
             solution = solve(problem, **settings)
         else:
             omega = float(problem.modal_data["frequencies"][modes])
-            solution = _continue(problem, previous.control, omega, settings)
+            # when no single pulse pair can cancel the new mode's residual, the N−1 design is
+            # no near neighbour of the N-mode optimum: read the structure off the LP dual
+            local = cancelling_pulses(problem, previous.control, modes, problem.umax,
+                                      problem.umin)
+            order = (_continue, _dual_start) if local else (_dual_start, _continue)
+            solution = None
+            for method in order:
+                if solution is None:
+                    solution = (method(problem, previous.control, omega, settings)
+                                if method is _continue else
+                                method(problem, previous.control, settings))
             if solution is None:
                 # report the best failed attempt rather than fall back to a fine-grid LP,
                 # which takes minutes at this size

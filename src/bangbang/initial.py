@@ -152,6 +152,8 @@ _AT_BOUND = 1e-6
 #: Arcs shorter than this many cells trigger a finer grid (they may be mis-resolved).
 _MIN_ARC_CELLS = 3
 _MAX_CELLS = 16384
+#: Most cells in the band refined around the switches (bounds the LP size).
+_BAND_CELLS = 8192
 
 
 def _zoh_columns(problem, horizon: float, cells: int):
@@ -251,26 +253,30 @@ def _structure_from_cells(values, horizon: float, umax: float, umin: float) -> B
 
 
 def lp_guess(problem, *, cells: int = 256):
-    """Switching structure and switch times from a linear program on a zero-order-hold grid.
+    """Switching structure and switch times from linear programs on zero-order-hold grids.
 
-    For a grid of ``cells`` equal cells on ``[0, T]`` the final state is linear in the cell
-    values, so whether ``T`` is long enough is an LP feasibility question, decided exactly
-    (HiGHS dual simplex).  The minimum time of a rest-to-rest problem is quasi-convex in ``T``
-    (once reachable, the target can be held), so ``T`` is found by bisection.  A vertex of
-    the LP is bang-bang except in at most ``n`` cells; those become switches inside the cell
-    with the same integral.  The grid is refined while an arc is shorter than three cells.
+    For a grid of cells on ``[0, T]`` the final state is linear in the cell values, so whether
+    ``T`` is long enough is an LP question, decided by HiGHS: the scaled distance ``ε(T)`` to
+    the target is zero or not.  The minimum time of a rest-to-rest problem is quasi-convex in
+    ``T``, so ``T`` is found by bisection.  The structure is read off the LP's *dual* at the
+    longest horizon found too short (:func:`lp_dual_structure`): its switching function is
+    evaluated in continuous time, so the switch times are not limited by the grid and do not
+    chatter as the primal does when ``ε(T)`` is flat.  While an arc is shorter than three
+    cells, the grid is refined around the switches only (cells of a quarter of the shortest
+    arc, at most a twentieth of the fastest period) and the bracket bisected again.
 
     Parameters
     ----------
     problem : TimeOptimalProblem
     cells : int, default 256
-        Initial grid size.
+        Initial (uniform) grid size.
 
     Returns
     -------
     guess : BangBang
     info : dict
-        ``cells`` (final grid), ``grid_final_time``, ``lp_solves``, ``refinements``.
+        ``cells`` (final grid), ``grid_final_time``, ``lp_solves``, ``refinements`` and
+        ``costate0`` (the dual's co-state estimate).
 
     Raises
     ------
@@ -281,42 +287,137 @@ def lp_guess(problem, *, cells: int = 256):
 
     rigid = rigid_body_time(problem)
     floor = rigid[0] if rigid is not None else 0.0  # the rigid body alone needs this long
-    lower, upper = floor, 2 * floor if rigid is not None else 1.0
+    grid = np.linspace(0.0, 1.0, cells + 1)  # normalised: edges = T * grid
     solves = 0
-    below = None  # the LP control at the longest horizon known to be too short
 
-    def distance(horizon):
+    def reachable(horizon):
         nonlocal solves
         solves += 1
-        return _lp_distance(problem, horizon, cells)
+        return _reach_lp(problem, horizon, horizon * grid)[0] <= _LP_REACHED
 
-    gap, values = distance(upper)
-    while gap > _LP_REACHED:
-        lower, below = upper, values
-        upper *= 2
+    lower, upper = floor, 2 * floor if rigid is not None else 1.0
+    while not reachable(upper):
+        lower, upper = upper, 2 * upper
         if upper > 1e6 * max(1.0, floor):
             raise SolveError("the LP found no horizon that reaches the target")
-        gap, values = distance(upper)
     refinements = 0
     while True:
         while upper - lower > _LP_REL_GAP * upper:
             middle = 0.5 * (lower + upper)
-            gap, trial = distance(middle)
-            if gap <= _LP_REACHED:
+            if reachable(middle):
                 upper = middle
             else:
-                lower, below = middle, trial
-        if below is None:  # never too short (no rigid floor): sample just below the bound
+                lower = middle
+        if lower <= 0:
             lower = upper * (1 - _LP_REL_GAP)
-            _, below = distance(lower)
-        guess = _structure_from_cells(below, lower, problem.umax, problem.umin)
-        shortest = float(np.min(guess.durations)) / (lower / cells)
-        if shortest >= _MIN_ARC_CELLS or 2 * cells > _MAX_CELLS:
+        try:
+            guess, costate0 = lp_dual_structure(problem, lower, lower * grid)
+        except SolveError:  # `lower` was the rigid floor and is reachable: nudge below
+            lower = upper * (1 - _LP_REL_GAP)
+            guess, costate0 = lp_dual_structure(problem, lower, lower * grid)
+        local = np.diff(grid)[np.clip(np.searchsorted(grid, guess.switch_times / lower) - 1,
+                                      0, len(grid) - 2)] * lower if len(guess.switch_times) else []
+        shortest = float(np.min(guess.durations))
+        if (len(local) == 0 or shortest >= _MIN_ARC_CELLS * float(np.max(local))
+                or refinements >= 4 or len(grid) > _MAX_CELLS):
             break
-        # a finer grid can only shorten the ZOH time: keep the upper bound, reopen below it
-        cells *= 2
+        # refine around the switches only; refined grids are not nested, so re-bracket
+        rate = float(np.max(np.abs(np.linalg.eigvals(problem.A)))) or 1.0
+        period = 2 * np.pi / rate
+        # a coarse dual may show spurious near-coincident zeros: never finer than 1/80 of
+        # the fastest period, and never more than _MAX_CELLS cells in the refined band
+        fine = max(min(shortest / 4, period / 20), period / 80) / lower
+        first, last = guess.switch_times[0] / lower, guess.switch_times[-1] / lower
+        margin = 0.1 * (last - first) + 2 * fine
+        fine = max(fine, (min(last + margin, 1.0) - max(first - margin, 0.0)) / _BAND_CELLS)
+        a, b = max(first - margin, 0.0), min(last + margin, 1.0)
+        grid = np.unique(np.concatenate([np.linspace(0.0, a, 61), np.arange(a, b, fine),
+                                         np.linspace(b, 1.0, 61)]))
         refinements += 1
-        lower, below = max(floor, lower * (1 - 10 * _LP_REL_GAP)), None
-    info = {"cells": cells, "grid_final_time": upper, "lp_solves": solves,
-            "refinements": refinements}
+        lower, upper = lower * (1 - 1e-3), upper * (1 + 1e-3)
+        while reachable(lower) and lower > floor:
+            lower = max(floor, lower * (1 - 1e-2))
+        while not reachable(upper):
+            upper *= 1.01
+    info = {"cells": len(grid) - 1, "grid_final_time": upper, "lp_solves": solves,
+            "refinements": refinements, "costate0": [float(v) for v in costate0]}
     return guess, info
+
+
+def lp_dual_structure(problem, horizon: float, edges: np.ndarray, *, samples: int = 50000):
+    """Structure and co-states from the dual of the reach LP at a horizon that is too short.
+
+    For ``horizon`` below the minimum time, the LP ``min ε`` s.t. ``|G u − target| <= ε`` has
+    a dual ``η`` that separates the target from the reachable set; ``σ(t) = ηᵀ e^{A(T−t)} B``
+    is then the switching function of a co-state ``λ(t) = e^{Aᵀ(T−t)} η``, evaluated in
+    continuous time.  Its zeros are switch times not limited by the grid, and unlike the
+    primal (which chatters when the reach distance is flat in ``T``) the dual is unique.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+    horizon : float
+        Must be shorter than the minimum time.
+    edges : ndarray
+        Cell boundaries ``0 = e_0 < … < e_K = horizon`` (may be non-uniform).
+    samples : int
+        Points on which ``σ`` is evaluated to find its zeros.
+
+    Returns
+    -------
+    guess : BangBang
+    costate0 : ndarray
+        ``λ(0)`` scaled so that ``H(T) = 0``.
+    """
+    from .errors import SolveError
+
+    dyn = problem.dynamics
+    epsilon, eta = _reach_lp(problem, horizon, edges)
+    if not epsilon > _LP_REACHED:
+        raise SolveError("the dual start needs a horizon shorter than the minimum time")
+    # λ on a uniform grid backwards from T by powers of one step (no array of matrices)
+    from .dynamics import sample_powers
+
+    back = dyn.transitions([horizon / samples])[0].T  # e^{Aᵀ h}
+    lam = sample_powers(back[None], eta[None], samples)[0][::-1]  # λ at t_j = j h, up to sign
+    times = np.linspace(0.0, horizon, samples + 1)
+    sigma = lam @ problem.B
+    crossing = np.flatnonzero(np.sign(sigma[:-1]) * np.sign(sigma[1:]) < 0)
+    a, b = sigma[crossing], sigma[crossing + 1]
+    switches = times[crossing] + (times[crossing + 1] - times[crossing]) * a / (a - b)
+    bounds = np.concatenate([[0.0], switches, [horizon]])
+    centres = 0.5 * (bounds[:-1] + bounds[1:])
+    sigma_c = np.einsum("a,kab,b->k", eta, dyn.transitions(horizon - centres), problem.B)
+    # the dual maximises progress along η: u = umax where σ > 0; λ = −η in Pontryagin's sign
+    levels = np.where(sigma_c > 0, problem.umax, problem.umin)
+    lam_final = -eta
+    costate0 = dyn.transitions([horizon])[0].T @ lam_final
+    f_final = problem.A @ problem.xf + problem.B * levels[-1]
+    costate0 = costate0 * (-1.0 / (lam_final @ f_final))
+    return BangBang(levels, switches, horizon), costate0
+
+
+def _reach_lp(problem, horizon: float, edges: np.ndarray):
+    """``min ε`` s.t. ``|G u − target| <= ε`` (scaled) on cells ``edges``: (ε, dual η)."""
+    from scipy.optimize import linprog
+
+    dyn, n = problem.dynamics, problem.n
+    steps = np.diff(edges)
+    gamma = dyn.arc_maps(np.ones(len(steps)), steps)[:, :n, n]
+    G = np.einsum("kab,kb->ak", dyn.transitions(horizon - edges[1:]), gamma)
+    target = problem.xf - dyn.transitions([horizon])[0] @ problem.x0
+    # scale each condition by its largest influence so fast modes are not lost to tolerances
+    scale = np.max(np.abs(G), axis=1) * (problem.umax - problem.umin)
+    scale[scale == 0] = 1.0
+    Gs, ts = G / scale[:, None], target / scale
+    cells = G.shape[1]
+    A_ub = np.block([[Gs, -np.ones((n, 1))], [-Gs, -np.ones((n, 1))]])
+    cost = np.zeros(cells + 1)
+    cost[-1] = 1.0
+    result = linprog(cost, A_ub=A_ub, b_ub=np.concatenate([ts, -ts]),
+                     bounds=[(problem.umin, problem.umax)] * cells + [(0, None)],
+                     method="highs-ds")
+    if result.status != 0:
+        return np.inf, np.zeros(n)
+    marginals = result.ineqlin.marginals
+    return float(result.x[-1]), (marginals[:n] - marginals[n:]) / scale

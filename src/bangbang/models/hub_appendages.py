@@ -152,7 +152,17 @@ class HubAppendagesModel:
         return M, K, b
 
     def modal(self, values: Mapping[str, float], assumed_modes: int = 10) -> dict:
-        """Frequencies ``ω_i`` (rad/s), participation ``β_i >= 0``, eigenvectors ``Φ``."""
+        """Frequencies ``ω_i`` (rad/s), participation ``β_i >= 0``, eigenvectors ``Φ``.
+
+        Cached per parameter set: the designs for N = 0 … 10 and their evaluations share it.
+        """
+        key = (tuple(sorted(values.items())), int(assumed_modes))
+        cache = self.__dict__.setdefault("_modal_cache", {})
+        if key not in cache:
+            cache[key] = self._modal(values, assumed_modes)
+        return cache[key]
+
+    def _modal(self, values: Mapping[str, float], assumed_modes: int) -> dict:
         from scipy.linalg import eigh
 
         M, K, b = self.matrices(values, assumed_modes)
