@@ -1,6 +1,6 @@
 """Flexible spacecraft: Table 5, Table 6 and the cost of the continuation over the modes.
 
-Run: python benchmarks/flexible.py [MAX_MODES]
+Run: python benchmarks/flexible.py [MAX_MODES]   (default 10; target: N = 10 in <= 0.5 s)
 """
 
 from __future__ import annotations
@@ -44,4 +44,4 @@ def main(max_modes: int) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 8)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 10)

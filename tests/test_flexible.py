@@ -99,18 +99,25 @@ def test_rigid_design_is_the_closed_form():
 
 @pytest.fixture(scope="module")
 def designs():
-    return design_sequence(MODEL, max_modes=8)
+    return design_sequence(MODEL, max_modes=10)
 
 
-def test_designs_are_certified_and_follow_the_2n_plus_1_rule(designs):
+def test_all_ten_modes_are_certified_and_where_the_2n_plus_1_rule_holds(designs):
     for d in designs:
         sol = d["solution"]
         assert sol.success, (d["modes"], sol.message)
-        assert len(sol.switch_times) == 2 * d["modes"] + 1
         assert sol.residual_norm <= 1e-10
+        # edges stay strictly ordered even where arcs are milliseconds long
+        assert np.all(np.diff(sol.control.edges) > 1e-3)
+    counts = [len(d["solution"].switch_times) for d in designs]
+    # 2N + 1 switches for N <= 8 and N = 10; N = 9 needs 21 (two more than the rule)
+    assert counts == [1, 3, 5, 7, 9, 11, 13, 15, 17, 21, 21]
+    ten = designs[10]
+    assert ten["evaluation"]["residual_energy"] < 1e-20  # the full model is the design model
     # switches crowd around mid-maneuver and arcs get short
     last = designs[-1]["solution"]
     assert last.control.durations.min() < 5e-3
+    assert reaches_the_target_by_integration(last)
     assert np.all(np.abs(last.switch_times - last.final_time / 2) < 0.3)
 
 
@@ -146,6 +153,27 @@ def test_evaluation_agrees_with_an_independent_resimulation(designs):
                                                       abs=1e-6)
     # all the energy left is vibration (the rigid mode is at rest): same number
     assert energy_total == pytest.approx(evaluation["residual_energy"], rel=1e-5)
+
+
+def reaches_the_target_by_integration(solution):
+    """DOP853 through the 22-state design model: independent of the closed-form arcs."""
+    from scipy.integrate import solve_ivp
+
+    problem = solution.problem
+    x = problem.x0
+    edges = solution.control.edges
+    for level, start, end in zip(solution.levels, edges[:-1], edges[1:], strict=True):
+        x = solve_ivp(lambda t, y, u=level: problem.A @ y + problem.B * u, (start, end), x,
+                      method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+    return np.linalg.norm(x - problem.xf) < 1e-8 * np.linalg.norm(problem.xf)
+
+
+@pytest.mark.slow
+def test_lp_start_alone_cross_checks_the_ten_mode_design(designs):
+    sol = bangbang.solve(MODEL.problem(modes=10), init="lp")
+    assert sol.success and len(sol.switch_times) == 21
+    np.testing.assert_allclose(sol.switch_times, designs[10]["solution"].switch_times,
+                               atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -302,7 +302,7 @@ def reproduce(out: str | Path = "bangbang-report", *, force: bool = False, quick
 
     # Table 6, Fig. 9 --------------------------------------------------------------------
     step(7)
-    slews = design_sequence(hub, values_hub, max_modes=2 if quick else 8)
+    slews = design_sequence(hub, values_hub, max_modes=2 if quick else 10)
     for d in slews:
         designs[f"hub, rigid + {d['modes']} modes"] = d["solution"]
     doc.heading("Table 6. Time-optimal switch and final times for rigid + N modes")
@@ -312,9 +312,11 @@ def reproduce(out: str | Path = "bangbang-report", *, force: bool = False, quick
     doc.table(["N", "switches", "switch times [s]", "tf [s]",
                "residual energy on rigid + 10 modes [J]"], rows)
     if len(slews) > 3:
-        doc.paragraph("Continued to more modes (each design certified):")
-        doc.table(["N", "switches", "tf [s]", "shortest arc [ms]", "residual energy [J]"],
-                  [[d["modes"], len(d["solution"].switch_times),
+        doc.paragraph("Continued to all ten modes (each design certified; `2N + 1` is the "
+                      "switch count the counting principle predicts):")
+        doc.table(["N", "switches", "2N + 1", "tf [s]", "shortest arc [ms]",
+                   "residual energy [J]"],
+                  [[d["modes"], len(d["solution"].switch_times), 2 * d["modes"] + 1,
                     f"{d['solution'].final_time:.7f}",
                     f"{1e3 * d['solution'].control.durations.min():.2f}",
                     f"{d['evaluation']['residual_energy']:.2e}"] for d in slews])
