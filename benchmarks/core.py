@@ -7,22 +7,12 @@ median in-process time of solve + certificate, and the median end-to-end CLI tim
 
 from __future__ import annotations
 
-import statistics
 import subprocess
 import sys
-import time
+
+from _timing import median_seconds
 
 import bangbang
-
-
-def median_time(function, repeats: int) -> float:
-    function()  # warm up: imports and caches are not what we measure
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
 
 
 def table2() -> None:
@@ -45,11 +35,11 @@ def table2() -> None:
 def speed() -> None:
     problem = bangbang.models.two_mass_spring()
     for jacobian in ("exact", "fd"):
-        seconds = median_time(lambda j=jacobian: bangbang.solve(problem, jacobian=j), 300)
+        seconds = median_seconds(lambda j=jacobian: bangbang.solve(problem, jacobian=j), 300)
         print(f"solve + certificate ({jacobian:5s} Jacobian), in-process median of 300: "
               f"{seconds * 1e3:.2f} ms   (target <= 2 ms for exact)")
     command = [sys.executable, "-m", "bangbang", "solve", "two-mass-spring", "--json", "-"]
-    seconds = median_time(
+    seconds = median_seconds(
         lambda: subprocess.run(command, check=True, capture_output=True), 10
     )
     print(f"`bangbang solve two-mass-spring --json -` end to end, median of 10: "

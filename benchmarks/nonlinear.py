@@ -5,8 +5,9 @@ Run: python benchmarks/nonlinear.py
 
 from __future__ import annotations
 
-import statistics
 import time
+
+from _timing import median_seconds
 
 import bangbang
 from bangbang.residual import residual_vibration
@@ -15,14 +16,6 @@ from bangbang.robust import robustify
 MODEL = bangbang.models.get("hard-spring")
 
 
-def median_s(function, repeats=7):
-    function()
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
 
 
 def main() -> None:
@@ -34,7 +27,7 @@ def main() -> None:
     for jacobian in ("exact", "fd"):
         for tol, rho in ((1e-12, 1.0), (1e-9, 1.0), (1e-12, 0.5)):
             sol = bangbang.solve(problem, jacobian=jacobian, tol=tol, step=rho, max_iter=300)
-            seconds = median_s(lambda j=jacobian, t=tol, r=rho: bangbang.solve(
+            seconds = median_seconds(lambda j=jacobian, t=tol, r=rho: bangbang.solve(
                 problem, jacobian=j, tol=t, step=r, max_iter=300), 5)
             print(f"{jacobian:>8} {tol:>7.0e} {rho:>5.2f} {sol.iterations:>10d} "
                   f"{sol.final_time:>12.8f} {seconds:>9.3f}")

@@ -5,8 +5,7 @@ Run: python benchmarks/robust.py
 
 from __future__ import annotations
 
-import statistics
-import time
+from _timing import median_seconds
 
 import bangbang
 from bangbang.residual import residual_vibration
@@ -15,14 +14,6 @@ from bangbang.robust import robustify
 MODEL = bangbang.models.get("two-mass-spring")
 
 
-def median_ms(function, repeats=200):
-    function()
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        samples.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(samples)
 
 
 def designs():
@@ -39,7 +30,7 @@ def designs():
             return bangbang.solve(problem)
         sol = run()
         repeats = 200 if sol.init["method"] == "heuristic" else 10
-        ms = median_ms(run, repeats)
+        ms = 1e3 * median_seconds(run, repeats)
         print(f"{label:<28} {len(sol.switch_times):>8d} {sol.final_time:>10.6f} "
               f"{sol.certificate.passed if sol.certificate else False!s:>9} "
               f"{sol.init['method']:>9} {ms:>10.2f}")

@@ -8,11 +8,11 @@ times against d.
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 
 import numpy as np
+from _timing import median_seconds
 
 import bangbang
 from bangbang.continuation import sweep
@@ -20,14 +20,6 @@ from bangbang.continuation import sweep
 MODEL = bangbang.models.get("two-mass-spring")
 
 
-def median_ms(function, repeats=7):
-    function()
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        samples.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(samples)
 
 
 def main(plot_path: str | None) -> None:
@@ -55,8 +47,8 @@ def main(plot_path: str | None) -> None:
     print(f"  at d* = {d_star:.6f} exactly: {len(exact.switch_times)} switch, "
           f"certified {exact.success} ({exact.certificate.statement.split(';')[-1].strip()})")
 
-    lp = median_ms(lambda: bangbang.solve(MODEL.problem(), init="lp"))
-    auto = median_ms(lambda: bangbang.solve(MODEL.problem()))
+    lp = 1e3 * median_seconds(lambda: bangbang.solve(MODEL.problem(), init="lp"))
+    auto = 1e3 * median_seconds(lambda: bangbang.solve(MODEL.problem()))
     print(f"benchmark: LP start + polish + certificate {lp:.1f} ms (target <= 300 ms); "
           f"default start {auto:.2f} ms")
 

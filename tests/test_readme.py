@@ -33,12 +33,23 @@ def test_ci_runs_the_readme_test_command():
     assert _commands()[1] in ci
 
 
-def test_readme_example_output_is_current(capsys):
+DOCUMENTED = [
+    ("README.md", "solve two-mass-spring"),
+    ("docs/method.md", "solve two-mass-spring"),
+    ("docs/robust.md", "solve two-mass-spring --robust k"),
+    ("docs/nonlinear.md", "solve hard-spring"),
+    ("docs/nonlinear.md", "conditions hard-spring"),
+]
+
+
+@pytest.mark.parametrize(("doc", "command"), DOCUMENTED, ids=[f"{d}: {c}" for d, c in DOCUMENTED])
+def test_documented_output_is_current(capsys, doc, command):
     from bangbang.cli import main
 
-    main(["solve", "two-mass-spring"])
+    main(command.split())
     out = capsys.readouterr().out
-    block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", README, re.S).group(1)
+    text = (ROOT / doc).read_text()
+    block = re.search(re.escape(f"$ bangbang {command}") + r"\n(.+?)```", text, re.S).group(1)
     assert same_output(block, out), out
 
 
@@ -47,34 +58,3 @@ def test_ruff_clean():
     result = subprocess.run(["ruff", "check", "src", "tests", "benchmarks"], cwd=ROOT,
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stdout
-
-
-def test_method_doc_example_output_is_current(capsys):
-    from bangbang.cli import main
-
-    main(["solve", "two-mass-spring"])
-    out = capsys.readouterr().out
-    doc = (ROOT / "docs" / "method.md").read_text()
-    block = re.search(r"\$ bangbang solve two-mass-spring\n(.+?)```", doc, re.S).group(1)
-    assert same_output(block, out), out
-
-
-def test_robust_doc_example_output_is_current(capsys):
-    from bangbang.cli import main
-
-    main(["solve", "two-mass-spring", "--robust", "k"])
-    out = capsys.readouterr().out
-    doc = (ROOT / "docs" / "robust.md").read_text()
-    block = re.search(r"\$ bangbang solve two-mass-spring --robust k\n(.+?)```", doc,
-                      re.S).group(1)
-    assert same_output(block, out), out
-
-
-def test_nonlinear_doc_example_output_is_current(capsys):
-    from bangbang.cli import main
-
-    main(["solve", "hard-spring"])
-    out = capsys.readouterr().out
-    doc = (ROOT / "docs" / "nonlinear.md").read_text()
-    block = re.search(r"\$ bangbang solve hard-spring\n(.+?)```", doc, re.S).group(1)
-    assert same_output(block, out), out

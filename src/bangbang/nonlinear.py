@@ -524,29 +524,12 @@ class NonlinearProblem:
 
     def __init__(self, dynamics: SymbolicDynamics, x0, xf, umax=1.0, umin=None, *,
                  name=None, state_names=None, parameters=None, model=None):
-        from .problem import _matrix
+        from .problem import _bookkeeping, _boundary
 
         n = dynamics.n
         self.dynamics = dynamics
-        self.n = n
-        self.x0 = _matrix(x0, "x0", (n,))
-        self.xf = _matrix(xf, "xf", (n,))
-        umax = float(_matrix(umax, "umax", ()))
-        umin = -umax if umin is None else float(_matrix(umin, "umin", ()))
-        if not umin < umax:
-            raise InputError(f"`umin` must be smaller than `umax`, got umin={umin}, umax={umax}")
-        if np.array_equal(self.x0, self.xf):
-            raise InputError("`xf` equals `x0`: there is nothing to steer (minimum time is 0)")
-        self.umax, self.umin = umax, umin
-        self.name = name or "problem"
-        self.state_names = list(state_names or [f"x{i + 1}" for i in range(n)])
-        self.parameters = dict(parameters or {})
-        self.model = model
-        self.robust = None
-        self.output_matrix = np.eye(n)
-        self.output_offset = np.zeros(n)
-        self.output_names = list(self.state_names)
-        self.physical_outputs = n
+        self.x0, self.xf, umax, umin = _boundary(n, x0, xf, umax, umin)
+        _bookkeeping(self, n, umax, umin, name, state_names, parameters, model)
 
     def set_outputs(self, matrix, offset, names, physical: int) -> None:
         """See :meth:`TimeOptimalProblem.set_outputs`."""

@@ -34,6 +34,39 @@ def _matrix(value, name: str, shape: tuple[int, ...] | None = None) -> np.ndarra
     return array
 
 
+def _boundary(n: int, x0, xf, umax, umin):
+    """Validated ``x0``, ``xf``, ``umax``, ``umin`` (shared by linear and nonlinear problems)."""
+    x0 = _matrix(x0, "x0", (n,))
+    xf = _matrix(xf, "xf", (n,))
+    umax = float(_matrix(umax, "umax", ()))
+    umin = -umax if umin is None else float(_matrix(umin, "umin", ()))
+    if not umin < umax:
+        raise InputError(f"`umin` must be smaller than `umax`, got umin={umin}, umax={umax}")
+    if np.array_equal(x0, xf):
+        raise InputError("`xf` equals `x0`: there is nothing to steer (minimum time is 0)")
+    return x0, xf, umax, umin
+
+
+def _bookkeeping(problem, n, umax, umin, name, state_names, parameters, model) -> None:
+    """Names, parameters and the identity output map (shared by both problem classes)."""
+    problem.n, problem.umax, problem.umin = n, umax, umin
+    problem.name = name or "problem"
+    if state_names is None:
+        state_names = [f"x{i + 1}" for i in range(n)]
+    if len(state_names) != n:
+        raise InputError(f"`state_names` must have {n} entries, got {len(state_names)}")
+    problem.state_names = list(state_names)
+    problem.parameters = dict(parameters or {})
+    problem.model = model
+    #: What was robustified (set by :func:`bangbang.robustify`).
+    problem.robust = None
+    # outputs y = C x + offset: the physical states of a reduced (e.g. robust) problem
+    problem.output_matrix = np.eye(n)
+    problem.output_offset = np.zeros(n)
+    problem.output_names = list(problem.state_names)
+    problem.physical_outputs = n
+
+
 def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
     """Relative Popov–Belevitch–Hautus margin of ``(A, B)``.
 
@@ -136,14 +169,7 @@ class TimeOptimalProblem:
             )
         if B.shape[0] != n:
             raise InputError(f"`B` must have {n} rows to match `A` ({n}×{n}), got {B.shape[0]}")
-        self.x0 = _matrix(x0, "x0", (n,))
-        self.xf = _matrix(xf, "xf", (n,))
-        umax = float(_matrix(umax, "umax", ()))
-        umin = -umax if umin is None else float(_matrix(umin, "umin", ()))
-        if not umin < umax:
-            raise InputError(f"`umin` must be smaller than `umax`, got umin={umin}, umax={umax}")
-        if np.array_equal(self.x0, self.xf):
-            raise InputError("`xf` equals `x0`: there is nothing to steer (minimum time is 0)")
+        self.x0, self.xf, umax, umin = _boundary(n, x0, xf, umax, umin)
         margin = controllability_margin(A, B)
         if margin < CONTROLLABILITY_TOL:
             raise InputError(
@@ -152,25 +178,8 @@ class TimeOptimalProblem:
                 " remove them or change `B`"
             )
         self.dynamics = make_dynamics(A, B)
-        self.umax = umax
-        self.umin = umin
-        self.n = n
-        self.name = name or "problem"
-        if state_names is None:
-            state_names = [f"x{i + 1}" for i in range(n)]
-        if len(state_names) != n:
-            raise InputError(f"`state_names` must have {n} entries, got {len(state_names)}")
-        self.state_names = list(state_names)
-        self.parameters = dict(parameters or {})
-        self.model = model
         self.controllability_margin = margin
-        #: What was robustified (set by :func:`bangbang.robustify`).
-        self.robust: dict | None = None
-        # outputs y = C x + offset: the physical states of a reduced (e.g. robust) problem
-        self.output_matrix = np.eye(n)
-        self.output_offset = np.zeros(n)
-        self.output_names = list(self.state_names)
-        self.physical_outputs = n
+        _bookkeeping(self, n, umax, umin, name, state_names, parameters, model)
 
     def set_outputs(self, matrix, offset, names: Sequence[str], physical: int) -> None:
         """Declare outputs ``y = C x + offset`` (``physical``: how many lead names are states).

@@ -174,32 +174,7 @@ def robustify(problem: TimeOptimalProblem, parameters: Sequence[str] | str,
         model=model,
     )
     reduced.set_outputs(basis, z0, labels, physical=n)
-    added = rank - n
-    redundant = size - rank
-    order_text = "" if order == 1 else f" to order {order}"
-    explanation = (
-        f"robust to {', '.join(names)}{order_text}: {added} independent conditions added"
-        f" ({redundant} of the {size - n} sensitivity conditions are implied by others), "
-        f"{n - 1} → {rank - 1} switches"
-    )
-    if unattainable:
-        worst = max(unattainable, key=lambda k: abs(unattainable[k]))
-        explanation += (
-            f"; no control can make every sensitivity vanish (e.g. a rigid-body displacement "
-            f"that depends on the parameter): the rest are kept at their least values, largest "
-            f"{labels[worst]}(tf) = {unattainable[worst]:.4g}"
-        )
-    reduced.robust = {
-        "parameters": names,
-        "order": order,
-        "conditions": size - n,
-        "independent_conditions": added,
-        "redundant_conditions": redundant,
-        "nominal_switches": n - 1,
-        "switches": rank - 1,
-        "explanation": explanation,
-        "unattainable": {labels[k]: v for k, v in unattainable.items()},
-    }
+    reduced.robust = _record(names, order, n, size, rank, labels, unattainable)
     reduced.nominal = problem
     return reduced
 
@@ -324,21 +299,31 @@ def _robustify_nonlinear(problem, names: list[str], order: int):
     labels = [str(v) for v in x] + [
         f"∂{state}/∂{name}" for name in names for state in model.state_names]
     result.set_outputs(basis, z0, labels, physical=n)
+    result.robust = _record(names, 1, n, size, rank, labels, unattainable,
+                            how=", found numerically along random trajectories")
+    result.nominal = problem
+    return result
+
+
+def _record(names, order, n, size, rank, labels, unattainable, how: str = "") -> dict:
+    """What robustify did, with the sentence that explains it (the JSON's ``robust``)."""
     added, redundant = rank - n, size - rank
+    order_text = "" if order == 1 else f" to order {order}"
     explanation = (
-        f"robust to {', '.join(names)}: {added} independent conditions added ({redundant} of "
-        f"the {size - n} sensitivity conditions are implied by others, found numerically along "
-        f"random trajectories), {n - 1} → {rank - 1} switches"
+        f"robust to {', '.join(names)}{order_text}: {added} independent conditions added"
+        f" ({redundant} of the {size - n} sensitivity conditions are implied by others{how}), "
+        f"{n - 1} → {rank - 1} switches"
     )
     if unattainable:
         worst = max(unattainable, key=lambda k: abs(unattainable[k]))
-        explanation += (f"; not every sensitivity can vanish: largest {labels[worst]}(tf) = "
-                        f"{unattainable[worst]:.4g}")
-    result.robust = {
-        "parameters": names, "order": 1, "conditions": size - n,
+        explanation += (
+            "; no control can make every sensitivity vanish (e.g. a rigid-body displacement "
+            "that depends on the parameter): the rest are kept at their least values, largest "
+            f"{labels[worst]}(tf) = {unattainable[worst]:.4g}"
+        )
+    return {
+        "parameters": list(names), "order": order, "conditions": size - n,
         "independent_conditions": added, "redundant_conditions": redundant,
         "nominal_switches": n - 1, "switches": rank - 1, "explanation": explanation,
         "unattainable": {labels[k]: v for k, v in unattainable.items()},
     }
-    result.nominal = problem
-    return result
