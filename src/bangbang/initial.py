@@ -147,109 +147,13 @@ def _newton_distances(problem, guesses) -> np.ndarray:
 
 #: Bisection on tf stops at this relative gap: Newton then polishes the structure the LP found.
 _LP_REL_GAP = 1e-4
-#: Cells whose value is within this fraction of the bound span of a bound count as at it.
-_AT_BOUND = 1e-6
+#: The scaled distance to the target below which a horizon counts as long enough.
+_LP_REACHED = 1e-9
 #: Arcs shorter than this many cells trigger a finer grid (they may be mis-resolved).
 _MIN_ARC_CELLS = 3
 _MAX_CELLS = 16384
 #: Most cells in the band refined around the switches (bounds the LP size).
 _BAND_CELLS = 8192
-
-
-def _zoh_columns(problem, horizon: float, cells: int):
-    """``x(T) = Φ^N x0 + G u`` for cell values ``u``: returns ``G`` and ``Φ^N x0``."""
-    from .dynamics import sample_powers
-
-    n = problem.n
-    step = problem.dynamics.arc_maps([1.0], [horizon / cells])[0]
-    phi, gamma = step[:n, :n], step[:n, n]
-    # Φ^j Γ for j = 0 … N-1 by doubling; cell k acts through Φ^(N-1-k) Γ
-    powers = sample_powers(phi[None], gamma[None], cells - 1)[0]
-    free = problem.dynamics.transitions([horizon])[0] @ problem.x0
-    return powers[::-1].T, free
-
-
-#: The scaled distance to the target below which a horizon counts as long enough.
-_LP_REACHED = 1e-9
-
-
-def _lp_distance(problem, horizon: float, cells: int):
-    """Smallest scaled ``max_i |x_i(T) - xf_i|`` over cell controls, and the control.
-
-    Below the minimum time the minimiser is unique and bang-bang by the sign of the discrete
-    switching function (the LP dual is the co-state direction), so it carries the structure;
-    above it the LP has slack and its vertices may chatter.
-    """
-    from scipy.optimize import linprog  # only here: slow to import
-
-    G, free = _zoh_columns(problem, horizon, cells)
-    target = problem.xf - free
-    # scale each condition by its largest influence so fast modes are not lost to tolerances
-    scale = np.max(np.abs(G), axis=1) * (problem.umax - problem.umin)
-    scale[scale == 0] = 1.0
-    Gs, ts = G / scale[:, None], target / scale
-    n = problem.n
-    # variables (u_1 … u_N, ε): minimise ε subject to |G u - target| <= ε (scaled)
-    A_ub = np.block([[Gs, -np.ones((n, 1))], [-Gs, -np.ones((n, 1))]])
-    b_ub = np.concatenate([ts, -ts])
-    cost = np.zeros(cells + 1)
-    cost[-1] = 1.0
-    bounds = [(problem.umin, problem.umax)] * cells + [(0, None)]
-    result = linprog(cost, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs-ds")
-    if result.status != 0:
-        return np.inf, None
-    return float(result.x[-1]), result.x[:-1]
-
-
-def _structure_from_cells(values, horizon: float, umax: float, umin: float) -> BangBang:
-    """Bang-bang arcs with the same integral as the cell values (a few cells are fractional)."""
-    cells = len(values)
-    h = horizon / cells
-    span = umax - umin
-    high = np.clip((values - umin) / span, 0.0, 1.0)  # fraction of each cell spent at umax
-    label = np.where(high >= 1 - _AT_BOUND, 1, np.where(high <= _AT_BOUND, -1, 0))
-    # collapse into groups of equal label
-    groups = []  # (label, start cell, end cell)
-    start = 0
-    for k in range(1, cells + 1):
-        if k == cells or label[k] != label[start]:
-            groups.append((int(label[start]), start, k))
-            start = k
-    arcs = []  # (level sign, duration)
-    for index, (lab, a, b) in enumerate(groups):
-        if lab != 0:
-            arcs.append((lab, (b - a) * h))
-            continue
-        time_high = float(np.sum(high[a:b])) * h
-        time_low = (b - a) * h - time_high
-        before = groups[index - 1][0] if index > 0 else None
-        after = groups[index + 1][0] if index + 1 < len(groups) else None
-        if before is None and after is None:
-            arcs.extend([(1, time_high), (-1, time_low)])
-        elif before is None or (after is not None and before != after):
-            first = -after if before is None else before
-            arcs.extend([(first, time_high if first > 0 else time_low),
-                         (-first, time_low if first > 0 else time_high)])
-        elif after is None:
-            arcs.extend([(before, time_high if before > 0 else time_low),
-                         (-before, time_low if before > 0 else time_high)])
-        else:  # same level on both sides: a pulse of the other level, centred
-            pulse = time_low if before > 0 else time_high
-            rest = (b - a) * h - pulse
-            arcs.extend([(before, rest / 2), (-before, pulse), (before, rest / 2)])
-    # merge neighbours of equal sign and drop empty arcs
-    merged = []
-    for sign, duration in arcs:
-        if duration <= 0:
-            continue
-        if merged and merged[-1][0] == sign:
-            merged[-1] = (sign, merged[-1][1] + duration)
-        else:
-            merged.append((sign, duration))
-    levels = [umax if sign > 0 else umin for sign, _ in merged]
-    edges = np.cumsum([0.0] + [d for _, d in merged])
-    edges[-1] = horizon
-    return BangBang(levels, edges[1:-1], horizon)
 
 
 def lp_guess(problem, *, cells: int = 256):
