@@ -58,3 +58,11 @@ def test_ruff_clean():
     result = subprocess.run(["ruff", "check", "src", "tests", "benchmarks"], cwd=ROOT,
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stdout
+
+
+def test_readme_python_example():
+    import bangbang
+
+    sol = bangbang.solve(bangbang.models.two_mass_spring(k=1.2))
+    assert sol.success and f"{sol.final_time:.7f}" in README
+    assert all(f"{t:.7f}" in README for t in sol.switch_times)
