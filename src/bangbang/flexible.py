@@ -28,6 +28,8 @@ __all__ = ["cancelling_pulses", "design_sequence", "split_switch"]
 _SPLIT_FRACTION = 0.4
 #: How many split candidates (nearest mid-maneuver first) are ranked by Newton step.
 _CANDIDATES = 5
+#: Newton budget of the first, quick split attempt.
+_QUICK_ITERATIONS = 15
 
 
 def split_switch(control: BangBang, index: int, delta: float) -> BangBang:
@@ -99,15 +101,19 @@ def cancelling_pulses(problem, previous: BangBang, mode: int, umax: float, umin:
     return candidates
 
 
-def _continue(problem, previous: BangBang, omega: float, settings: dict) -> Solution | None:
+def _continue(problem, previous: BangBang, omega: float, settings: dict,
+              candidates: int = _CANDIDATES, max_iter: int | None = None) -> Solution | None:
     mid = 0.5 * previous.final_time
     order = np.argsort(np.abs(previous.switch_times - mid), kind="stable")[:_CANDIDATES]
     delta = _SPLIT_FRACTION * math.pi / omega
-    candidates = cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
-    candidates += [split_switch(previous, int(i), delta) for i in order]
-    ranked = sorted(candidates, key=lambda g: _newton_length(problem, g))[:_CANDIDATES]
+    guesses = cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
+    guesses += [split_switch(previous, int(i), delta) for i in order]
+    ranked = sorted(guesses, key=lambda g: _newton_length(problem, g))[:candidates]
+    options = dict(settings)
+    if max_iter is not None:
+        options["max_iter"] = min(options.get("max_iter", 100), max_iter)
     for attempt, guess in enumerate(ranked, start=1):
-        solution = solve(problem, guess, **settings)
+        solution = solve(problem, guess, **options)
         if solution.success:
             solution.init = {"method": "continuation", "from_modes": problem.modes - 1,
                              "attempts": attempt}
@@ -194,17 +200,15 @@ def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
             solution = solve(problem, **settings)
         else:
             omega = float(problem.modal_data["frequencies"][modes])
-            # when no single pulse pair can cancel the new mode's residual, the N−1 design is
-            # no near neighbour of the N-mode optimum: read the structure off the LP dual
-            local = cancelling_pulses(problem, previous.control, modes, problem.umax,
-                                      problem.umin)
-            order = (_continue, _dual_start) if local else (_dual_start, _continue)
-            solution = None
-            for method in order:
-                if solution is None:
-                    solution = (method(problem, previous.control, omega, settings)
-                                if method is _continue else
-                                method(problem, previous.control, settings))
+            # the best split, briefly (a few ms when the N−1 design is a near neighbour); then
+            # the structure from the LP dual (when no local change works, as at N = 9); then
+            # the other split candidates in full
+            solution = _continue(problem, previous.control, omega, settings, candidates=1,
+                                 max_iter=_QUICK_ITERATIONS)
+            if solution is None:
+                solution = _dual_start(problem, previous.control, settings)
+            if solution is None:
+                solution = _continue(problem, previous.control, omega, settings)
             if solution is None:
                 # report the best failed attempt rather than fall back to a fine-grid LP,
                 # which takes minutes at this size
