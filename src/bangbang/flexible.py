@@ -30,6 +30,10 @@ _SPLIT_FRACTION = 0.4
 _CANDIDATES = 5
 #: Newton budget of the first, quick split attempt.
 _QUICK_ITERATIONS = 15
+#: The quick attempt is made only when the first Newton step is shorter than this fraction
+#: of tf: the N−1 design is then a near neighbour (~1e-3 for N <= 8 of the hub; ~0.16 at
+#: N = 9, where the optimum moves many switches at once).
+_NEAR = 0.02
 
 
 def split_switch(control: BangBang, index: int, delta: float) -> BangBang:
@@ -102,13 +106,16 @@ def cancelling_pulses(problem, previous: BangBang, mode: int, umax: float, umin:
 
 
 def _continue(problem, previous: BangBang, omega: float, settings: dict,
-              candidates: int = _CANDIDATES, max_iter: int | None = None) -> Solution | None:
+              candidates: int = _CANDIDATES, max_iter: int | None = None,
+              max_step: float = np.inf) -> Solution | None:
     mid = 0.5 * previous.final_time
     order = np.argsort(np.abs(previous.switch_times - mid), kind="stable")[:_CANDIDATES]
     delta = _SPLIT_FRACTION * math.pi / omega
     guesses = cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
     guesses += [split_switch(previous, int(i), delta) for i in order]
-    ranked = sorted(guesses, key=lambda g: _newton_length(problem, g))[:candidates]
+    lengths = [_newton_length(problem, g) for g in guesses]
+    ranked = [guesses[k] for k in np.argsort(lengths, kind="stable")[:candidates]
+              if lengths[k] <= max_step]
     options = dict(settings)
     if max_iter is not None:
         options["max_iter"] = min(options.get("max_iter", 100), max_iter)
@@ -204,7 +211,7 @@ def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
             # the structure from the LP dual (when no local change works, as at N = 9); then
             # the other split candidates in full
             solution = _continue(problem, previous.control, omega, settings, candidates=1,
-                                 max_iter=_QUICK_ITERATIONS)
+                                 max_iter=_QUICK_ITERATIONS, max_step=_NEAR)
             if solution is None:
                 solution = _dual_start(problem, previous.control, settings)
             if solution is None:
