@@ -320,7 +320,7 @@ def _reach_lp(problem, horizon: float, edges: np.ndarray):
     cost[-1] = 1.0
     result = linprog(cost, A_ub=A_ub, b_ub=np.concatenate([ts, -ts]),
                      bounds=[(problem.umin, problem.umax)] * cells + [(0, None)],
-                     method="highs-ds")
+                     method="highs-ds", options={"presolve": False})  # dense: nothing to presolve
     if result.status != 0:
         return np.inf, np.zeros(n)
     marginals = result.ineqlin.marginals
