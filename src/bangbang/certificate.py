@@ -154,7 +154,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
     rows = context.costate_rows()
     rhs = np.zeros(len(rows))
     rhs[-1] = -1.0
-    costate0, *_ = np.linalg.lstsq(rows, rhs, rcond=None)
+    costate0, _, rank, _ = np.linalg.lstsq(rows, rhs, rcond=None)
     costate_residual = float(
         np.linalg.norm(rows @ costate0 - rhs)
         / (np.linalg.norm(rows, 2) * np.linalg.norm(costate0) + 1.0)
@@ -165,7 +165,7 @@ def certify(problem, levels, switch_times, final_time: float) -> Certificate:
             " makes φ vanish at every switch with H(tf) = 0"
         )
     degenerate_note = ""
-    null = _null_space_of(rows)
+    null = _null_space_of(rows) if rank < problem.n else np.zeros((problem.n, 0))
     if null.shape[1] and costate_residual <= COSTATE_RESIDUAL_TOL:
         # fewer independent conditions than states (a degenerate structure): λ(0) ranges over
         # λp + Z c, and the proof needs just one member of that family to satisfy the signs

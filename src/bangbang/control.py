@@ -54,6 +54,15 @@ class BangBang:
         self.switch_times = switch_times
         self.final_time = final_time
 
+    @classmethod
+    def _trusted(cls, levels, switch_times, final_time: float) -> BangBang:
+        """Internal: wrap arrays already known to be valid (no re-validation on hot paths)."""
+        self = cls.__new__(cls)
+        self.levels = np.asarray(levels, dtype=float)
+        self.switch_times = np.asarray(switch_times, dtype=float)
+        self.final_time = float(final_time)
+        return self
+
     @property
     def edges(self) -> np.ndarray:
         """Arc boundaries ``[0, t_1, …, t_N, tf]``."""

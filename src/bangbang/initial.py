@@ -111,7 +111,7 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
         times = final_time * np.arange(1, switches + 1) / (switches + 1)
         for sign in signs:
             levels = _alternating(sign, switches + 1, problem.umax, problem.umin)
-            guesses.append(BangBang(levels, times, final_time))
+            guesses.append(BangBang._trusted(levels, times, final_time))  # valid by construction
     return [guesses[k] for k in np.argsort(_newton_distances(problem, guesses), kind="stable")]
 
 

@@ -61,7 +61,9 @@ class Solution:
         self.init = init
         self.solve_time = solve_time
         self.settings = settings
-        self.control = BangBang(shooting.levels, shooting.switch_times, shooting.final_time)
+        # the shooting keeps switch times ordered inside (0, tf), so no re-validation
+        self.control = BangBang._trusted(shooting.levels, shooting.switch_times,
+                                         shooting.final_time)
         self.converged = shooting.converged
         if not shooting.converged:
             self.status, self.message = NOT_CONVERGED, shooting.message
