@@ -17,8 +17,9 @@ __all__ = ["ShootingResult", "shoot"]
 #: Each Newton step may shrink an arc by at most this fraction, so switch times stay ordered
 #: inside (0, tf) whatever the Newton direction (a fraction-to-the-boundary rule).
 _MAX_SHRINK = 0.9
-#: ``σ_min/σ_max`` of the Jacobian below this is numerically singular: at 1e-13 the Newton
-#: step carries no correct digit in double precision.
+#: A reciprocal condition of the Jacobian (``σ_min/σ_max``, or LAPACK's 1-norm estimate for
+#: square systems) below this is numerically singular: at 1e-13 the Newton step carries no
+#: correct digit in double precision.
 _SINGULAR_RCOND = 1e-13
 #: An arc shorter than this fraction of tf has vanished: two switches are merging.
 _VANISHED_ARC = 1e-12
@@ -181,6 +182,30 @@ def shoot(
     )
 
 
+def _newton_step(J: np.ndarray, F: np.ndarray):
+    """``Del = −J⁺F`` and the reciprocal condition of ``J``; ``Del`` is None when singular.
+
+    Square systems use an LU factorisation with LAPACK's 1-norm condition estimate (cheaper
+    than an SVD on the hot path); others the minimum-norm least-squares step of an SVD.
+    """
+    if J.shape[0] == J.shape[1]:
+        from scipy.linalg import lapack
+
+        lu, pivots, info = lapack.dgetrf(J)
+        if info > 0:
+            return None, 0.0
+        rcond, _ = lapack.dgecon(lu, float(np.abs(J).sum(axis=0).max()), norm="1")
+        if not rcond > _SINGULAR_RCOND:
+            return None, float(rcond)
+        solution, _ = lapack.dgetrs(lu, pivots, -F)
+        return solution, float(rcond)
+    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
+    rcond = float(sigma[-1] / sigma[0]) if sigma[0] > 0 else 0.0
+    if not rcond > _SINGULAR_RCOND:
+        return None, rcond
+    return -(Vt.T @ ((U.T @ F) / sigma)), rcond
+
+
 def _damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_iter,
                    what: str, levels):
     """Damped Newton with the safeguards of :func:`shoot`.
@@ -215,13 +240,12 @@ def _damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max
                     iteration, norm, history, evaluations)
         if iteration == max_iter:
             break
-        U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
-        if sigma[-1] <= _SINGULAR_RCOND * sigma[0]:
+        delta, rcond = _newton_step(J, F)
+        if delta is None:
             return (z, SINGULAR,
-                    f"singular Jacobian (σ_min/σ_max = {sigma[-1] / sigma[0]:.1e}) at iteration "
+                    f"singular Jacobian (reciprocal condition {rcond:.1e}) at iteration "
                     f"{iteration}: switch times are merging or an arc is vanishing; try fewer "
                     "switches or another guess", iteration, norm, history, evaluations)
-        delta = -(Vt.T @ ((U.T @ F) / sigma))
         # fraction to the boundary: every arc keeps at least (1 - _MAX_SHRINK) of its length
         arcs = np.diff(np.concatenate([[0.0], z[:edges]]))
         arc_change = np.diff(np.concatenate([[0.0], delta[:edges]]))
