@@ -20,8 +20,9 @@ import numpy as np
 from .control import BangBang
 from .errors import InputError
 from .solution import Solution, solve
+from .structure import split_switch
 
-__all__ = ["cancelling_pulses", "design_sequence", "split_switch"]
+__all__ = ["cancelling_pulses", "design_sequence"]
 
 #: δ = _SPLIT_FRACTION · π/ω_N: the new switches of the hub designs sit about 0.4 half
 #: periods of the new mode either side of the split one.
@@ -34,22 +35,6 @@ _QUICK_ITERATIONS = 15
 #: of tf: the N−1 design is then a near neighbour (~1e-3 for N <= 8 of the hub; ~0.16 at
 #: N = 9, where the optimum moves many switches at once).
 _NEAR = 0.02
-
-
-def split_switch(control: BangBang, index: int, delta: float) -> BangBang:
-    """Insert two switches at ``t_index ± δ`` (a pulse pair that does not change the levels).
-
-    ``[…, u_k | u_{k+1}, …]`` becomes ``[…, u_k | u_{k+1} | u_k | u_{k+1}, …]`` with switches
-    at ``t − δ, t, t + δ``; ``δ`` is capped at 40 % of the neighbouring arcs.
-    """
-    t = control.switch_times[index]
-    durations = control.durations
-    delta = min(delta, 0.4 * durations[index], 0.4 * durations[index + 1])
-    levels = list(control.levels)
-    levels[index + 1 : index + 1] = [levels[index + 1], levels[index]]
-    times = list(control.switch_times)
-    times[index : index + 1] = [t - delta, t, t + delta]
-    return BangBang(levels, times, control.final_time)
 
 
 def _newton_length(problem, guess: BangBang) -> float:

@@ -359,7 +359,7 @@ def _split_variant(problem, lp_result, rank: int):
     shorter than a grid cell may have been merged away.
     """
     from .errors import SolveError
-    from .flexible import split_switch
+    from .structure import split_switch
 
     guess, details = lp_result
     if len(guess.switch_times) >= problem.n - 1 or rank >= len(guess.switch_times):

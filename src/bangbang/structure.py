@@ -13,9 +13,25 @@ from .certificate import certify
 from .control import BangBang
 from .shooting import shoot_extremal
 
-__all__ = ["insert_pulses", "repair"]
+__all__ = ["insert_pulses", "repair", "split_switch"]
 
 _ROUNDS = 4
+
+
+def split_switch(control: BangBang, index: int, delta: float) -> BangBang:
+    """Insert two switches at ``t_index ± δ`` (a pulse pair that does not change the levels).
+
+    ``[…, u_k | u_{k+1}, …]`` becomes ``[…, u_k | u_{k+1} | u_k | u_{k+1}, …]`` with switches
+    at ``t − δ, t, t + δ``; ``δ`` is capped at 40 % of the neighbouring arcs.
+    """
+    t = control.switch_times[index]
+    durations = control.durations
+    delta = min(delta, 0.4 * durations[index], 0.4 * durations[index + 1])
+    levels = list(control.levels)
+    levels[index + 1 : index + 1] = [levels[index + 1], levels[index]]
+    times = list(control.switch_times)
+    times[index : index + 1] = [t - delta, t, t + delta]
+    return BangBang(levels, times, control.final_time)
 
 
 def insert_pulses(control: BangBang, violations, umax: float, umin: float) -> BangBang:
