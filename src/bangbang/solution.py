@@ -337,15 +337,26 @@ def _attempt(problem, candidate, settings, max_iter=None):
     return shooting, certificate
 
 
+def _linearised_solution(problem, settings, init="auto"):
+    """The optimum of ``problem``'s linearisation at the start, solved once per problem.
+
+    Raises InputError when the linearisation is not a valid problem (e.g. uncontrollable).
+    """
+    cache = problem.__dict__.setdefault("_linearised", {})
+    key = (init, *sorted(settings.items()))
+    if key not in cache:
+        cache[key] = solve(problem.linearization(), init=init, **settings)
+    return cache[key]
+
+
 def _from_linearisation(problem, init, settings):
     """Structure and times of the linearised problem's optimum (a guess for the nonlinear one)."""
     from .errors import SolveError
 
     try:
-        linearised = problem.linearization()
+        linear = _linearised_solution(problem, settings, init)
     except InputError as exc:  # e.g. uncontrollable at rest; the heuristics come next
         raise SolveError(f"no linearisation to start from ({exc})") from None
-    linear = solve(linearised, init=init, **settings)
     if not linear.converged:
         raise SolveError(f"the linearised problem did not converge: {linear.message}")
     return linear.control, {"linearised_final_time": linear.final_time,
@@ -380,8 +391,8 @@ def _nonlinear_heuristic(problem, settings, rank: int):
     cache = problem.__dict__.setdefault("_heuristic_guesses", [])
     if not cache:
         base = getattr(problem, "nominal", problem)
-        try:
-            scale = solve(base.linearization(), **settings).final_time
+        try:  # the same linear solve as _from_linearisation's when base is the problem
+            scale = _linearised_solution(base, settings).final_time
         except InputError:
             scale = 1.0
         switches = problem.n - 1
