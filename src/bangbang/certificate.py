@@ -97,9 +97,8 @@ class Certificate:
         }
 
 
-def _samples_per_arc(A: np.ndarray, durations: np.ndarray) -> np.ndarray:
+def _samples_per_arc(rate: float, durations: np.ndarray) -> np.ndarray:
     """Grid size of each arc: 16 points per period of the fastest mode, 64 … 2^14, powers of 2."""
-    rate = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
     needed = 16 * np.asarray(durations) * rate / (2 * np.pi)
     exponent = np.ceil(np.log2(np.maximum(needed, 1.0)))
     return (2 ** np.clip(exponent, 6, 14)).astype(int)
@@ -327,7 +326,7 @@ class LinearPontryagin:
         """Per group of arcs of equal grid size: arcs, count, times, φ, λᵀf, x, λ."""
         dyn, A, B = self.dyn, self.dyn.A, self.dyn.B
         levels, edges, durations = self.levels, self.edges, self.durations
-        counts = _samples_per_arc(A, durations)
+        counts = _samples_per_arc(dyn.fastest_rate, durations)
         costate_nodes = self.transitions[:-1] @ costate0
         groups = []
         for count in np.unique(counts):

@@ -62,6 +62,14 @@ class LinearDynamics:
         self.B = np.array(B, dtype=float).reshape(-1)
         self.n = self.A.shape[0]
 
+    @property
+    def fastest_rate(self) -> float:
+        """``max |eig(A)|`` (rad/s): sets the sampling of grids; computed once."""
+        if "_fastest_rate" not in self.__dict__:
+            eigenvalues = np.linalg.eigvals(self.A) if self.A.size else np.zeros(1)
+            self._fastest_rate = float(np.max(np.abs(eigenvalues)))
+        return self._fastest_rate
+
     def rhs(self, x: np.ndarray, u: float) -> np.ndarray:
         """The vector field ``A x + B u``."""
         return self.A @ x + self.B * u

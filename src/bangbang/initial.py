@@ -226,7 +226,7 @@ def lp_guess(problem, *, cells: int = 256):
                 or refinements >= 4 or len(grid) > _MAX_CELLS):
             break
         # refine around the switches only; refined grids are not nested, so re-bracket
-        rate = float(np.max(np.abs(np.linalg.eigvals(problem.A)))) or 1.0
+        rate = problem.dynamics.fastest_rate or 1.0
         period = 2 * np.pi / rate
         # a coarse dual may show spurious near-coincident zeros: never finer than 1/80 of
         # the fastest period, and never more than _MAX_CELLS cells in the refined band
