@@ -121,6 +121,18 @@ def test_all_ten_modes_are_certified_and_where_the_2n_plus_1_rule_holds(designs)
     assert np.all(np.abs(last.switch_times - last.final_time / 2) < 0.3)
 
 
+@pytest.mark.parametrize("params", [{"EI": 80.0}, {"Jh": 10.0}])
+def test_all_ten_modes_for_data_where_a_mode_costs_almost_no_time(params):
+    """Some modes add ~1e-9 s: the dual start is degenerate and needs its retries."""
+    designs = design_sequence(MODEL, params, max_modes=10)
+    assert len(designs) == 11
+    for d in designs:
+        assert d["solution"].success, (d["modes"], d["solution"].message)
+    tf = [d["solution"].final_time for d in designs]
+    assert all(b >= a - 1e-12 for a, b in itertools.pairwise(tf))
+    assert reaches_the_target_by_integration(designs[-1]["solution"])
+
+
 def test_table6_residual_energy_falls_100_fold(designs):
     energy = [d["evaluation"]["residual_energy"] for d in designs]
     assert energy[0] >= 100 * energy[2]

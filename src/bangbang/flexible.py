@@ -35,6 +35,9 @@ _QUICK_ITERATIONS = 15
 #: of tf: the N−1 design is then a near neighbour (~1e-3 for N <= 8 of the hub; ~0.16 at
 #: N = 9, where the optimum moves many switches at once).
 _NEAR = 0.02
+#: Horizons of the dual start, as fractions below tf(N−1): the first is the tightest; the
+#: others lift the reach distance well above the LP tolerances (1e-7) for degenerate cases.
+_DUAL_SHORTFALLS = (1e-9, 1e-7, 1e-5)
 
 
 def _newton_length(problem, guess: BangBang) -> float:
@@ -96,7 +99,10 @@ def _continue(problem, previous: BangBang, omega: float, settings: dict,
     mid = 0.5 * previous.final_time
     order = np.argsort(np.abs(previous.switch_times - mid), kind="stable")[:_CANDIDATES]
     delta = _SPLIT_FRACTION * math.pi / omega
-    guesses = cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
+    # the N−1 structure itself when it already has as many unknowns as conditions (after a
+    # design with extra switches, as N = 10 after N = 9 of the hub)
+    guesses = [previous] if len(previous.switch_times) + 1 >= problem.n else []
+    guesses += cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
     guesses += [split_switch(previous, int(i), delta) for i in order]
     lengths = [_newton_length(problem, g) for g in guesses]
     ranked = [guesses[k] for k in np.argsort(lengths, kind="stable")[:candidates]
@@ -119,18 +125,33 @@ def _dual_start(problem, previous: BangBang, settings: dict) -> Solution | None:
     More conditions cannot shorten the optimum, so ``tf(N−1)·(1 − 1e-9)`` is too short for the
     N-mode problem and the reach LP's dual there is a co-state estimate (see
     :func:`bangbang.initial.lp_dual_structure`).  The grid is fine only around the previous
-    design's switches: a twentieth of the new mode's period there, coarse elsewhere.
+    design's switches: a twentieth of the new mode's period there (the new design's shortest
+    arcs span about three such cells), coarse elsewhere.  When the new mode costs almost no
+    time (tf grows by ~1e-9), the reach distance at that horizon is near HiGHS's tolerances,
+    the dual is nearly degenerate and the structure it shows depends on the grid and the
+    horizon: coarser and finer grids and shorter horizons are tried before giving up (seen
+    with EI = 80 and Jh = 10; the default data succeed at the first attempt).
     """
+    period = 2 * math.pi / float(problem.modal_data["frequencies"][problem.modes])
+    for shortfall in _DUAL_SHORTFALLS:
+        horizon = previous.final_time * (1 - shortfall)
+        for cells_per_period in (20, 10, 40):
+            solution = _dual_attempt(problem, previous, horizon, period / cells_per_period,
+                                     settings)
+            if solution is not None:
+                return solution
+    return None
+
+
+def _dual_attempt(problem, previous: BangBang, horizon: float, fine: float,
+                  settings: dict) -> Solution | None:
     from .certificate import certify
     from .errors import SolveError
     from .initial import lp_dual_structure
     from .shooting import shoot, shoot_extremal
 
-    horizon = previous.final_time * (1 - 1e-9)
     first, last = previous.switch_times[0], previous.switch_times[-1]
     margin = 0.1 * (last - first) + 1e-3 * horizon
-    omega = float(problem.modal_data["frequencies"][problem.modes])
-    fine = min(2 * math.pi / omega / 20, 0.25 * float(np.min(previous.durations)))
     edges = np.unique(np.concatenate([
         np.linspace(0.0, max(first - margin, 0.0), 60),
         np.arange(max(first - margin, 0.0), min(last + margin, horizon), fine),
