@@ -3,7 +3,7 @@
 Run: python benchmarks/sweep.py [PLOT.png]
 Solves d = 0.1, 0.2, …, 20 with no guess (each from scratch, and once as a warm-started
 sweep), prints where the structure changes and the timings, and plots tf and the switch
-times against d.
+times against d.  The LP start's own speed: benchmarks/lp_start.py.
 """
 
 from __future__ import annotations
@@ -12,14 +12,11 @@ import sys
 import time
 
 import numpy as np
-from _timing import median_seconds
 
 import bangbang
 from bangbang.continuation import sweep
 
 MODEL = bangbang.models.get("two-mass-spring")
-
-
 
 
 def main(plot_path: str | None) -> None:
@@ -46,11 +43,6 @@ def main(plot_path: str | None) -> None:
     exact = bangbang.solve(MODEL.problem(d=d_star), bangbang.BangBang([1, -1], [4.4], 8.9))
     print(f"  at d* = {d_star:.6f} exactly: {len(exact.switch_times)} switch, "
           f"certified {exact.success} ({exact.certificate.statement.split(';')[-1].strip()})")
-
-    lp = 1e3 * median_seconds(lambda: bangbang.solve(MODEL.problem(), init="lp"))
-    auto = 1e3 * median_seconds(lambda: bangbang.solve(MODEL.problem()))
-    print(f"benchmark: LP start + polish + certificate {lp:.1f} ms (target <= 300 ms); "
-          f"default start {auto:.2f} ms")
 
     if plot_path:
         from bangbang.plotting import _pyplot, _save

@@ -180,7 +180,6 @@ def reaches_the_target_by_integration(solution):
     return np.linalg.norm(x - problem.xf) < 1e-8 * np.linalg.norm(problem.xf)
 
 
-@pytest.mark.slow
 def test_lp_start_alone_cross_checks_the_ten_mode_design(designs):
     sol = bangbang.solve(MODEL.problem(modes=10), init="lp")
     assert sol.success and len(sol.switch_times) == 21

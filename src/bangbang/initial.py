@@ -162,12 +162,15 @@ def lp_guess(problem, *, cells: int = 256):
     For a grid of cells on ``[0, T]`` the final state is linear in the cell values, so whether
     ``T`` is long enough is an LP question, decided by HiGHS: the scaled distance ``ε(T)`` to
     the target is zero or not.  The minimum time of a rest-to-rest problem is quasi-convex in
-    ``T``, so ``T`` is found by bisection.  The structure is read off the LP's *dual* at the
+    ``T``, so ``T`` is bracketed (by secant steps on ``ε``, which is nearly linear just below
+    the minimum, safeguarded by bisection).  The structure is read off the LP's *dual* at the
     longest horizon found too short (:func:`lp_dual_structure`): its switching function is
     evaluated in continuous time, so the switch times are not limited by the grid and do not
     chatter as the primal does when ``ε(T)`` is flat.  While an arc is shorter than three
-    cells, the grid is refined around the switches only (cells of a quarter of the shortest
-    arc, at most a twentieth of the fastest period) and the bracket bisected again.
+    cells, the grid is refined and the bracket tightened again: around the switches only
+    (cells of a quarter of the shortest arc, at most a twentieth of the fastest period); or,
+    while the cells there are too coarse to resolve the fastest mode (then the continuous
+    dual oscillates at that mode everywhere), in windows around the grid's own switches.
 
     Parameters
     ----------
@@ -194,58 +197,128 @@ def lp_guess(problem, *, cells: int = 256):
     grid = np.linspace(0.0, 1.0, cells + 1)  # normalised: edges = T * grid
     solves = 0
 
-    def reachable(horizon):
+    duals = {}  # horizon -> η of the latest grid, so the bracket's end is not solved twice
+
+    def distance(horizon):
         nonlocal solves
         solves += 1
-        return _reach_lp(problem, horizon, horizon * grid)[0] <= _LP_REACHED
+        epsilon, duals[horizon] = _reach_lp(problem, horizon, horizon * grid)
+        return epsilon
 
+    short = []  # horizons found too short, with their distances (for the secant)
     lower, upper = floor, 2 * floor if rigid is not None else 1.0
-    while not reachable(upper):
+    while (gap := distance(upper)) > _LP_REACHED:
+        short.append((upper, gap))
         lower, upper = upper, 2 * upper
         if upper > 1e6 * max(1.0, floor):
             raise SolveError("the LP found no horizon that reaches the target")
     refinements = 0
+    rate = problem.dynamics.fastest_rate or 1.0
+    period = 2 * np.pi / rate
     while True:
-        while upper - lower > _LP_REL_GAP * upper:
-            middle = 0.5 * (lower + upper)
-            if reachable(middle):
-                upper = middle
-            else:
-                lower = middle
+        lower, upper = _tighten(distance, lower, upper, short)
         if lower <= 0:
             lower = upper * (1 - _LP_REL_GAP)
-        try:
-            guess, costate0 = lp_dual_structure(problem, lower, lower * grid)
-        except SolveError:  # `lower` was the rigid floor and is reachable: nudge below
-            lower = upper * (1 - _LP_REL_GAP)
-            guess, costate0 = lp_dual_structure(problem, lower, lower * grid)
-        local = np.diff(grid)[np.clip(np.searchsorted(grid, guess.switch_times / lower) - 1,
-                                      0, len(grid) - 2)] * lower if len(guess.switch_times) else []
-        shortest = float(np.min(guess.durations))
-        if (len(local) == 0 or shortest >= _MIN_ARC_CELLS * float(np.max(local))
+        if lower not in duals or not distance(lower) > _LP_REACHED:
+            lower = upper * (1 - _LP_REL_GAP)  # `lower` was the reachable rigid floor
+            distance(lower)
+        eta = duals[lower]
+        guess, costate0 = _dual_structure(problem, lower, eta)
+        cell = np.diff(grid) * lower
+        if (len(guess.switch_times) == 0 or _resolved(guess, grid * lower)
                 or refinements >= 4 or len(grid) > _MAX_CELLS):
             break
-        # refine around the switches only; refined grids are not nested, so re-bracket
-        rate = problem.dynamics.fastest_rate or 1.0
-        period = 2 * np.pi / rate
-        # a coarse dual may show spurious near-coincident zeros: never finer than 1/80 of
-        # the fastest period, and never more than _MAX_CELLS cells in the refined band
-        fine = max(min(shortest / 4, period / 20), period / 80) / lower
-        first, last = guess.switch_times[0] / lower, guess.switch_times[-1] / lower
-        margin = 0.1 * (last - first) + 2 * fine
-        fine = max(fine, (min(last + margin, 1.0) - max(first - margin, 0.0)) / _BAND_CELLS)
-        a, b = max(first - margin, 0.0), min(last + margin, 1.0)
-        grid = np.unique(np.concatenate([np.linspace(0.0, a, 61), np.arange(a, b, fine),
-                                         np.linspace(b, 1.0, 61)]))
+        # the grid's own switches: sign changes of the reduced costs ηᵀG_k
+        reduced = eta @ _reach_matrix(problem, lower, lower * grid)[0]
+        changes = np.flatnonzero(np.sign(reduced[:-1]) * np.sign(reduced[1:]) < 0) + 1
+        if refinements == 0 and len(changes) and float(np.max(cell[changes])) > period / 4:
+            grid = _windows(grid, changes, lower, period / 6)
+        else:
+            grid = _band(grid, guess, lower, float(np.min(guess.durations)), period)
         refinements += 1
+        # refined grids are not nested: bracket again, starting next to the old bracket
+        short, duals = [], {}
         lower, upper = lower * (1 - 1e-3), upper * (1 + 1e-3)
-        while reachable(lower) and lower > floor:
+        while (gap := distance(lower)) <= _LP_REACHED and lower > floor:
             lower = max(floor, lower * (1 - 1e-2))
-        while not reachable(upper):
-            upper *= 1.01
+        if gap > _LP_REACHED:
+            short.append((lower, gap))
+        while (gap := distance(upper)) > _LP_REACHED:
+            short.append((upper, gap))
+            lower, upper = upper, upper * 1.01
     info = {"cells": len(grid) - 1, "grid_final_time": upper, "lp_solves": solves,
             "refinements": refinements, "costate0": [float(v) for v in costate0]}
     return guess, info
+
+
+def _resolved(guess: BangBang, edges: np.ndarray) -> bool:
+    """Whether every arc spans at least ``_MIN_ARC_CELLS`` of the cells at its ends."""
+    cell = np.diff(edges)
+    at = cell[np.clip(np.searchsorted(edges, guess.switch_times) - 1, 0, len(cell) - 1)]
+    ends = np.concatenate([[at[0]], np.maximum(at[:-1], at[1:]), [at[-1]]])
+    return bool(np.all(guess.durations >= _MIN_ARC_CELLS * ends))
+
+
+def _tighten(distance, lower: float, upper: float, short: list) -> tuple[float, float]:
+    """Shrink ``[lower, upper]`` (``ε(upper) = 0``) to the relative gap ``_LP_REL_GAP``.
+
+    ``short`` holds horizons found too short with their ``ε > 0``.  Just below the minimum
+    time ``ε`` is close to linear in ``T``, so the root is extrapolated from the last two and
+    probed a quarter of the gap above it (to bring ``upper`` down) and then below it (to bring
+    ``lower`` up): two or three solves instead of a dozen bisections.  A probe that would
+    leave the bracket is replaced by the midpoint.
+    """
+    while upper - lower > _LP_REL_GAP * upper:
+        trial = 0.5 * (lower + upper)
+        if len(short) >= 2 and short[-1][0] == lower and short[-2][1] > short[-1][1]:
+            (t1, e1), (t2, e2) = short[-2], short[-1]
+            root = t2 + e2 * (t2 - t1) / (e1 - e2)
+            step = 0.25 * _LP_REL_GAP * upper
+            aim = root + step if upper - root > 2 * step else root - step
+            if lower + 0.01 * step < aim < upper - 0.01 * step:
+                trial = aim
+        gap = distance(trial)
+        if gap <= _LP_REACHED:
+            upper = trial
+        else:
+            lower = trial
+            short.append((trial, gap))
+    return lower, upper
+
+
+def _windows(grid: np.ndarray, changes: np.ndarray, horizon: float, fine: float) -> np.ndarray:
+    """``grid`` plus cells of ``fine`` in windows two cells either side of ``grid[changes]``."""
+    cell = np.diff(grid)
+    reach = 2 * np.maximum(cell[changes - 1], cell[np.minimum(changes, len(cell) - 1)])
+    starts = np.maximum(grid[changes] - reach, 0.0)
+    ends = np.minimum(grid[changes] + reach, 1.0)
+    order = np.argsort(starts)
+    merged = []
+    for a, b in zip(starts[order], ends[order], strict=True):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    total = sum(b - a for a, b in merged)
+    step = max(fine / horizon, total / _BAND_CELLS)
+    pieces = [grid] + [np.linspace(a, b, int(np.ceil((b - a) / step)) + 1) for a, b in merged]
+    return np.unique(np.concatenate(pieces))
+
+
+def _band(grid: np.ndarray, guess: BangBang, horizon: float, shortest: float,
+          period: float) -> np.ndarray:
+    """Fine cells from the first to the last switch (plus a margin), 60 coarse ones each side.
+
+    A coarse dual may show spurious near-coincident zeros: never finer than 1/40 of the
+    fastest period, and never more than ``_BAND_CELLS`` cells in the band.
+    """
+    fine = max(min(shortest / 4, period / 20), period / 40) / horizon
+    first, last = guess.switch_times[0] / horizon, guess.switch_times[-1] / horizon
+    margin = 0.1 * (last - first) + 2 * fine
+    fine = max(fine, (min(last + margin, 1.0) - max(first - margin, 0.0)) / _BAND_CELLS)
+    a, b = max(first - margin, 0.0), min(last + margin, 1.0)
+    return np.unique(np.concatenate([np.linspace(0.0, a, 61), np.arange(a, b, fine),
+                                     np.linspace(b, 1.0, 61)]))
 
 
 def lp_dual_structure(problem, horizon: float, edges: np.ndarray, *, samples: int = 50000):
@@ -275,13 +348,18 @@ def lp_dual_structure(problem, horizon: float, edges: np.ndarray, *, samples: in
     """
     from .errors import SolveError
 
-    dyn = problem.dynamics
     epsilon, eta = _reach_lp(problem, horizon, edges)
     if not epsilon > _LP_REACHED:
         raise SolveError("the dual start needs a horizon shorter than the minimum time")
-    # λ on a uniform grid backwards from T by powers of one step (no array of matrices)
+    return _dual_structure(problem, horizon, eta, samples)
+
+
+def _dual_structure(problem, horizon: float, eta: np.ndarray, samples: int = 50000):
+    """The zeros of ``σ(t) = ηᵀ e^{A(T−t)} B`` in continuous time, and ``λ(0)``."""
     from .dynamics import sample_powers
 
+    dyn = problem.dynamics
+    # λ on a uniform grid backwards from T by powers of one step (no array of matrices)
     back = dyn.transitions([horizon / samples])[0].T  # e^{Aᵀ h}
     lam = sample_powers(back[None], eta[None], samples)[0][::-1]  # λ at t_j = j h, up to sign
     times = np.linspace(0.0, horizon, samples + 1)
@@ -301,15 +379,21 @@ def lp_dual_structure(problem, horizon: float, edges: np.ndarray, *, samples: in
     return BangBang(levels, switches, horizon), costate0
 
 
-def _reach_lp(problem, horizon: float, edges: np.ndarray):
-    """``min ε`` s.t. ``|G u − target| <= ε`` (scaled) on cells ``edges``: (ε, dual η)."""
-    from scipy.optimize import linprog
-
+def _reach_matrix(problem, horizon: float, edges: np.ndarray):
+    """``G`` (final state per unit input on each cell) and the target ``xf − e^{AT} x0``."""
     dyn, n = problem.dynamics, problem.n
     steps = np.diff(edges)
     gamma = dyn.arc_maps(np.ones(len(steps)), steps)[:, :n, n]
     G = np.einsum("kab,kb->ak", dyn.transitions(horizon - edges[1:]), gamma)
-    target = problem.xf - dyn.transitions([horizon])[0] @ problem.x0
+    return G, problem.xf - dyn.transitions([horizon])[0] @ problem.x0
+
+
+def _reach_lp(problem, horizon: float, edges: np.ndarray):
+    """``min ε`` s.t. ``|G u − target| <= ε`` (scaled) on cells ``edges``: (ε, dual η)."""
+    from scipy.optimize import linprog
+
+    n = problem.n
+    G, target = _reach_matrix(problem, horizon, edges)
     # scale each condition by its largest influence so fast modes are not lost to tolerances
     scale = np.max(np.abs(G), axis=1) * (problem.umax - problem.umin)
     scale[scale == 0] = 1.0
