@@ -277,6 +277,13 @@ def test_designs_command_table6(capsys, tmp_path):
     assert code == 0 and "N = 2" in out and (tmp_path / "f9.png").exists()
 
 
+def test_designs_command_says_where_a_sequence_stopped(capsys):
+    # L = 4: the N = 9 design is not certified (a known limit), so N = 10 is never attempted
+    code, out, _ = run(capsys, "designs", "hub-appendages", "--param", "L=4", "--modes", "10")
+    assert code == 1 and "N = 9:" in out and "NOT certified" in out
+    assert "not certified:" in out and "stopped at N = 9" in out
+
+
 def test_solve_hub_with_modes(capsys):
     code, out, _ = run(capsys, "solve", "hub-appendages", "--modes", "2", "--json", "-")
     data = json.loads(out)

@@ -332,8 +332,10 @@ def _designs(args) -> int:
             _check_writable(path, option)
     designs = design_sequence(model, values, max_modes=wanted[-1],
                               assumed_modes=args.assumed_modes)
-    chosen = [d for d in designs if d["modes"] in wanted]
+    # a sequence that failed before the last wanted N shows where and why it stopped
+    chosen = [d for d in designs if d["modes"] in wanted or not d["solution"].success]
     report = {"model": model.name, "parameters": values, "assumed_modes": args.assumed_modes,
+              "wanted_modes": wanted,
               "designs": [{"modes": d["modes"], "success": d["solution"].success,
                            "switch_times": d["solution"].switch_times.tolist(),
                            "final_time": d["solution"].final_time,
@@ -358,8 +360,8 @@ def _designs(args) -> int:
         sys.stdout.write(text)
     else:
         print(_designs_table(report))
-    return EXIT_OK if all(d["success"] for d in report["designs"]) and len(chosen) == len(
-        wanted) else EXIT_FAILED
+    return EXIT_OK if all(d["success"] for d in report["designs"]) and designs[-1][
+        "modes"] == wanted[-1] else EXIT_FAILED
 
 
 def _designs_table(report) -> str:
@@ -373,6 +375,12 @@ def _designs_table(report) -> str:
                      f"{ev['residual_energy']:.3e} J, attitude error after tf up to "
                      f"{ev['max_attitude_error_after_tf_deg']:.2e}°")
         lines.append("    switch times " + ", ".join(f"{t:.6f}" for t in d["switch_times"]))
+        if not d["success"]:
+            lines.append(f"    {d['message']}")
+    wanted = report.get("wanted_modes")
+    if wanted and report["designs"] and report["designs"][-1]["modes"] < wanted[-1]:
+        lines.append(f"  stopped at N = {report['designs'][-1]['modes']}: each design starts "
+                     "from the one before, so none with more modes was attempted")
     return "\n".join(lines)
 
 
