@@ -5,8 +5,10 @@ Each new mode adds two conditions and so, by the counting principle, two switche
 design for ``N`` modes starts from the one for ``N - 1``: one of its switches is split into
 three (``t - δ, t, t + δ`` with ``δ`` a fraction of the new mode's half period), trying the
 switches nearest to mid-maneuver first and ranking the candidates by the length of their first
-Newton step (affine invariant).  Every design is certified and then evaluated on the full
-model.
+Newton step (affine invariant).  When the N − 1 design already has as many switches as the N
+problem needs, its structure is a candidate as it is.  When no local change works, the
+structure comes from the dual of one reach LP (:func:`_dual_start`).  Every design is
+certified and then evaluated on the full model.
 """
 
 from __future__ import annotations
