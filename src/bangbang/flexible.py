@@ -21,7 +21,8 @@ import numpy as np
 
 from .control import BangBang
 from .errors import InputError
-from .solution import Solution, solve
+from .initial import newton_length
+from .solution import Solution, _attempt, solve
 from .structure import split_switch
 
 __all__ = ["cancelling_pulses", "design_sequence"]
@@ -40,12 +41,6 @@ _NEAR = 0.02
 #: Horizons of the dual start, as fractions below tf(N−1): the first is the tightest; the
 #: others lift the reach distance well above the LP tolerances (1e-7) for degenerate cases.
 _DUAL_SHORTFALLS = (1e-9, 1e-7, 1e-5)
-
-
-def _newton_length(problem, guess: BangBang) -> float:
-    x, J = problem.dynamics.endpoint(problem.x0, guess.levels, guess.edges)
-    step = np.linalg.lstsq(J, problem.xf - x, rcond=None)[0]
-    return float(np.linalg.norm(step)) / guess.final_time
 
 
 def cancelling_pulses(problem, previous: BangBang, mode: int, umax: float, umin: float):
@@ -106,7 +101,7 @@ def _continue(problem, previous: BangBang, omega: float, settings: dict,
     guesses = [previous] if len(previous.switch_times) + 1 >= problem.n else []
     guesses += cancelling_pulses(problem, previous, problem.modes, problem.umax, problem.umin)
     guesses += [split_switch(previous, int(i), delta) for i in order]
-    lengths = [_newton_length(problem, g) for g in guesses]
+    lengths = [newton_length(problem, g) for g in guesses]
     ranked = [guesses[k] for k in np.argsort(lengths, kind="stable")[:candidates]
               if lengths[k] <= max_step]
     options = dict(settings)
@@ -147,31 +142,20 @@ def _dual_start(problem, previous: BangBang, settings: dict) -> Solution | None:
 
 def _dual_attempt(problem, previous: BangBang, horizon: float, fine: float,
                   settings: dict) -> Solution | None:
-    from .certificate import certify
     from .errors import SolveError
-    from .initial import lp_dual_structure
-    from .shooting import shoot, shoot_extremal
+    from .initial import banded_edges, lp_dual_structure
 
     first, last = previous.switch_times[0], previous.switch_times[-1]
     margin = 0.1 * (last - first) + 1e-3 * horizon
-    edges = np.unique(np.concatenate([
-        np.linspace(0.0, max(first - margin, 0.0), 60),
-        np.arange(max(first - margin, 0.0), min(last + margin, horizon), fine),
-        np.linspace(min(last + margin, horizon), horizon, 60)]))
+    edges = banded_edges(max(first - margin, 0.0), min(last + margin, horizon), horizon,
+                         fine, 60)
     try:
         guess, costate0 = lp_dual_structure(problem, horizon, edges)
     except SolveError:
         return None
-    options = {k: settings[k] for k in ("tol", "max_iter") if k in settings}
-    if len(guess.switch_times) > problem.n - 1:
-        shooting = shoot_extremal(problem, guess.levels, guess.switch_times, guess.final_time,
-                                  costate0, **options)
-    else:
-        shooting = shoot(problem, guess.levels, guess.switch_times, guess.final_time,
-                         **options)
-    if not shooting.converged:
+    shooting, certificate = _attempt(problem, guess, settings, costate0=costate0)
+    if certificate is None:
         return None
-    certificate = certify(problem, shooting.levels, shooting.switch_times, shooting.final_time)
     solution = Solution(problem, shooting, certificate,
                         {"method": "lp-dual", "from_modes": problem.modes - 1,
                          "cells": len(edges) - 1}, 0.0, dict(settings))

@@ -115,6 +115,14 @@ def heuristic_guesses(problem, switches: int | None = None) -> list[BangBang]:
     return [guesses[k] for k in np.argsort(_newton_distances(problem, guesses), kind="stable")]
 
 
+def newton_length(problem, guess: BangBang) -> float:
+    """Length of the first (least-squares) Newton step from ``guess``, relative to its tf:
+    affine invariant, so it ranks guesses of any structure and any problem class."""
+    x, J = problem.dynamics.endpoint(problem.x0, guess.levels, guess.edges)
+    step = np.linalg.lstsq(J, problem.xf - x, rcond=None)[0]
+    return float(np.linalg.norm(step)) / guess.final_time
+
+
 def _newton_distances(problem, guesses) -> np.ndarray:
     """Length of the first Newton step ``‖J⁺F‖ / tf`` of each evenly spaced guess.
 
@@ -197,13 +205,13 @@ def lp_guess(problem, *, cells: int = 256):
     grid = np.linspace(0.0, 1.0, cells + 1)  # normalised: edges = T * grid
     solves = 0
 
-    duals = {}  # horizon -> η of the latest grid, so the bracket's end is not solved twice
+    duals = {}  # horizon -> (ε, η) on the latest grid, so the bracket's end is not solved twice
 
     def distance(horizon):
         nonlocal solves
         solves += 1
-        epsilon, duals[horizon] = _reach_lp(problem, horizon, horizon * grid)
-        return epsilon
+        duals[horizon] = _reach_lp(problem, horizon, horizon * grid)
+        return duals[horizon][0]
 
     short = []  # horizons found too short, with their distances (for the secant)
     lower, upper = floor, 2 * floor if rigid is not None else 1.0
@@ -219,10 +227,10 @@ def lp_guess(problem, *, cells: int = 256):
         lower, upper = _tighten(distance, lower, upper, short)
         if lower <= 0:
             lower = upper * (1 - _LP_REL_GAP)
-        if lower not in duals or not distance(lower) > _LP_REACHED:
-            lower = upper * (1 - _LP_REL_GAP)  # `lower` was the reachable rigid floor
+        if not duals.get(lower, (0.0,))[0] > _LP_REACHED:
+            lower = upper * (1 - _LP_REL_GAP)  # `lower` is the rigid floor, reachable or unsolved
             distance(lower)
-        eta = duals[lower]
+        eta = duals[lower][1]
         guess, costate0 = _dual_structure(problem, lower, eta)
         cell = np.diff(grid) * lower
         if (len(guess.switch_times) == 0 or _resolved(guess, grid * lower)
@@ -316,9 +324,16 @@ def _band(grid: np.ndarray, guess: BangBang, horizon: float, shortest: float,
     first, last = guess.switch_times[0] / horizon, guess.switch_times[-1] / horizon
     margin = 0.1 * (last - first) + 2 * fine
     fine = max(fine, (min(last + margin, 1.0) - max(first - margin, 0.0)) / _BAND_CELLS)
-    a, b = max(first - margin, 0.0), min(last + margin, 1.0)
-    return np.unique(np.concatenate([np.linspace(0.0, a, 61), np.arange(a, b, fine),
-                                     np.linspace(b, 1.0, 61)]))
+    return banded_edges(max(first - margin, 0.0), min(last + margin, 1.0), 1.0, fine, 61)
+
+
+def banded_edges(start: float, stop: float, end: float, fine: float,
+                 coarse: int) -> np.ndarray:
+    """Cell edges on ``[0, end]``: cells of ``fine`` on ``[start, stop]``, ``coarse`` evenly
+    spaced points on either side."""
+    return np.unique(np.concatenate([np.linspace(0.0, start, coarse),
+                                     np.arange(start, stop, fine),
+                                     np.linspace(stop, end, coarse)]))
 
 
 def lp_dual_structure(problem, horizon: float, edges: np.ndarray, *, samples: int = 50000):

@@ -12,7 +12,7 @@ import numpy as np
 from .certificate import Certificate, certify
 from .control import BangBang
 from .errors import InputError
-from .initial import heuristic_guesses
+from .initial import heuristic_guesses, newton_length
 from .shooting import ShootingResult, shoot
 
 __all__ = ["Solution", "solve"]
@@ -309,24 +309,33 @@ _SPLIT_VARIANTS = 3
 _QUICK_ITERATIONS = 25
 
 
-def _attempt(problem, candidate, settings, max_iter=None):
+def _attempt(problem, candidate, settings, max_iter=None, costate0=None):
+    """Shoot from ``candidate`` and certify a converged result: (shooting, certificate).
+
+    ``settings`` are :func:`solve`'s (any subset: shoot's defaults fill the rest);
+    ``costate0`` starts the combined BVP when one is known (an LP dual's), otherwise the
+    co-states that fit the guess best are used.
+    """
     options = dict(settings)
     if max_iter is not None:
-        options["max_iter"] = min(options["max_iter"], max_iter)
+        options["max_iter"] = min(options.get("max_iter", max_iter), max_iter)
     if problem.is_linear and len(candidate.switch_times) > problem.n - 1:
         # more switches than states - 1: the state BVP alone is under-determined; solve the
-        # combined state and co-state BVP from the co-states that fit the guess best
-        from .certificate import LinearPontryagin
+        # combined state and co-state BVP
         from .shooting import shoot_extremal
 
-        rows = LinearPontryagin(problem.dynamics, problem.x0, candidate.levels,
-                                candidate.edges).costate_rows()
-        rhs = np.zeros(len(rows))
-        rhs[-1] = -1.0
-        costate0 = np.linalg.lstsq(rows, rhs, rcond=None)[0]
+        if costate0 is None:
+            from .certificate import LinearPontryagin
+
+            rows = LinearPontryagin(problem.dynamics, problem.x0, candidate.levels,
+                                    candidate.edges).costate_rows()
+            rhs = np.zeros(len(rows))
+            rhs[-1] = -1.0
+            costate0 = np.linalg.lstsq(rows, rhs, rcond=None)[0]
         shooting = shoot_extremal(problem, candidate.levels, candidate.switch_times,
-                                  candidate.final_time, costate0, step=options["step"],
-                                  tol=options["tol"], max_iter=options["max_iter"])
+                                  candidate.final_time, costate0,
+                                  **{k: options[k] for k in ("step", "tol", "max_iter")
+                                     if k in options})
     else:
         shooting = shoot(problem, candidate.levels, candidate.switch_times,
                          candidate.final_time, **options)
@@ -405,12 +414,7 @@ def _nonlinear_heuristic(problem, settings, rank: int):
                 levels = [first if k % 2 == 0 else other for k in range(switches + 1)]
                 guesses.append(BangBang(levels, times, final_time))
 
-        def newton_length(guess):
-            x, J = problem.dynamics.endpoint(problem.x0, guess.levels, guess.edges)
-            step = np.linalg.lstsq(J, problem.xf - x, rcond=None)[0]
-            return float(np.linalg.norm(step)) / guess.final_time
-
-        cache.extend(sorted(guesses, key=newton_length))
+        cache.extend(sorted(guesses, key=lambda g: newton_length(problem, g)))
     if rank >= len(cache):
         raise SolveError("no more heuristic guesses")
     return cache[rank], {"rank": rank}
