@@ -54,3 +54,18 @@ def test_sample_powers_matches_repeated_products(count):
         for j in range(count + 1):
             np.testing.assert_allclose(samples[k, j], expected, rtol=1e-9, atol=1e-9)
             expected = E[k] @ expected
+
+
+def test_propagate_keeps_its_last_results_read_only_and_keyed_by_every_input():
+    dynamics = make_dynamics(np.array([[0.0, 1.0], [-1.0, 0.0]]), np.array([0.0, 1.0]))
+    levels, durations = np.array([1.0, -1.0]), np.array([0.5, 0.7])
+    nodes, maps = dynamics.propagate([1.0, 0.0], levels, durations)
+    again, _ = dynamics.propagate([1.0, 0.0], levels, durations)
+    assert again is nodes and not nodes.flags.writeable and not maps.flags.writeable
+    with pytest.raises(ValueError):
+        nodes[0, 0] = 2.0
+    for x0, lv, du in (([1.0, 1e-300], levels, durations), ([1.0, 0.0], -levels, durations),
+                       ([1.0, 0.0], levels, durations + np.array([0.0, 1e-15]))):
+        other, _ = dynamics.propagate(x0, lv, du)
+        fresh = type(dynamics)(dynamics.A, dynamics.B).propagate(x0, lv, du)[0]
+        assert other is not nodes and np.array_equal(other, fresh)

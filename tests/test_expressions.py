@@ -86,3 +86,10 @@ def test_sympy_form_agrees_with_numeric_evaluation(k, m1):
     symbols = {name: sympy.Symbol(name) for name in NAMES}
     value = float(expr.to_sympy(symbols).subs({symbols["k"]: k, symbols["m1"]: m1}))
     assert value == pytest.approx(expr.evaluate({"k": k, "m1": m1}), rel=1e-12)
+
+
+def test_a_bare_name_or_number_is_checked_like_any_expression():
+    with pytest.raises(InputError, match="evaluates to inf"):
+        parse_expression("k", NAMES).evaluate({"k": float("inf")})
+    assert parse_expression("k", NAMES).evaluate({"k": 2}) == 2.0
+    assert parse_expression("2.5", NAMES).evaluate({}) == 2.5

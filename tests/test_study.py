@@ -493,3 +493,28 @@ def test_tasks_do_not_depend_on_the_workers():
     assert [len(t.points) for t in line] == [50, 50, 50]
     grid = study_module._grid_tasks({"k": np.arange(5.0), "m2": np.arange(21.0)})
     assert [len(t.points) for t in grid] == [63, 42] and grid[0].starts == (0, 21, 42)
+
+
+def test_secant_predictor_along_a_line_matches_cold_solves():
+    """Along a line each point is warm-started from the secant of the two before it: the
+    designs equal independent cold solves, in fewer Newton iterations than from the last
+    design alone."""
+    table = bangbang.study.sweep(MODEL, {"k": "0.5:1.5:0.05"})
+    model = bangbang.models.get(MODEL)
+    assert set(table["status"]) == {"certified"}
+    for _, row in table.iloc[[2, 10, 20]].iterrows():
+        alone = bangbang.solve(model.problem({"k": row["k"]}))
+        assert row["final_time"] == pytest.approx(alone.final_time, rel=1e-12)
+        assert [row[f"switch_{i}"] for i in (1, 2, 3)] == pytest.approx(
+            alone.switch_times.tolist(), rel=1e-11)
+    previous = bangbang.solve(model.problem({"k": 0.55}))
+    from_last = bangbang.solve(model.problem({"k": 0.6}), previous.control)
+    # measured: 2 iterations a point from the secant against 3 from the last design
+    assert table["iterations"][2:].mean() < from_last.iterations
+
+
+def test_secant_predictor_declines_a_structure_change():
+    before = (np.array([0.0]), bangbang.solve(bangbang.models.get(MODEL).problem()))
+    other = bangbang.TimeOptimalProblem([[0, 1], [0, 0]], [0, 1], [0, 0], [1, 0])
+    last = (np.array([1.0]), bangbang.solve(other))
+    assert study_module._predicted(np.array([2.0]), before, last) is None

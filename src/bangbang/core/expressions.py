@@ -98,16 +98,27 @@ class Expression:
         -------
         float
         """
+        body = self.tree.body
+        # a number or a bare name (most matrix entries): no tree walk (a study builds
+        # thousands of problems, 29 entries each for the benchmark)
+        if isinstance(body, ast.Constant):
+            result = float(body.value)  # type: ignore[arg-type]  # a validated number
+        elif isinstance(body, ast.Name) and isinstance(values.get(body.id), float | int):
+            result = float(values[body.id])
+        else:
+            result = self._walk(body, values)
+        if not math.isfinite(result):
+            raise InputError(f"expression `{self.text}` evaluates to {result}")
+        return result
+
+    def _walk(self, body: ast.AST, values: Mapping[str, float]) -> float:
         try:
-            result = float(_evaluate(self.tree.body, values))
+            return float(_evaluate(body, values))
         except OverflowError:
             raise InputError(f"expression `{_clip(self.text)}` cannot be evaluated: a result is"
                              " beyond the range of floating point (about 1e308)") from None
         except (ZeroDivisionError, ValueError, TypeError) as exc:
             raise InputError(f"expression `{self.text}` cannot be evaluated: {exc}") from None
-        if not math.isfinite(result):
-            raise InputError(f"expression `{self.text}` evaluates to {result}")
-        return result
 
     def to_sympy(self, symbols: Mapping[str, object]):
         """Build the equivalent sympy expression (no string is handed to sympy).

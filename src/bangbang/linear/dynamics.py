@@ -95,10 +95,11 @@ class LinearDynamics:
         direction): above :data:`BACKWARD_GROWTH` the forward rows lose their digits.
         """
         levels = np.asarray(levels, dtype=float)
-        growth = float(np.linalg.norm(self.costate_transition([edges[-1]])[0], 1))
+        transitions = self.costate_transition(edges)  # Ψ at 0, each switch, tf: kept
+        growth = float(np.linalg.norm(transitions[-1], 1))
         if not growth <= BACKWARD_GROWTH:
-            return BackwardLinearPontryagin(self, x0, levels, edges)
-        return LinearPontryagin(self, x0, levels, edges)
+            return BackwardLinearPontryagin(self, x0, levels, edges, transitions)
+        return LinearPontryagin(self, x0, levels, edges, transitions)
 
     def other_anchor(self, x0, levels, edges) -> LinearPontryagin | None:
         """The view :meth:`pontryagin` did not choose, when the co-states grow by more than
@@ -166,13 +167,25 @@ class LinearDynamics:
         maps : ndarray, shape (k, n + 1, n + 1)
             The arc maps (see :meth:`arc_maps`), reused by the exact Jacobian.
         """
+        x0 = np.asarray(x0, dtype=float)
+        levels = np.asarray(levels, dtype=float)
+        durations = np.asarray(durations, dtype=float)
+        # the certificate propagates the shooting's last iterate again: the last two results
+        # are kept (read-only), keyed by their exact inputs
+        key = (x0.tobytes(), levels.tobytes(), levels.shape, durations.tobytes())
+        for known, result in self.__dict__.get("_propagated", ()):
+            if known == key:
+                return result
         maps = self.arc_maps(levels, durations)
         nodes = np.empty((len(maps) + 1, self.n))
-        v = np.append(np.asarray(x0, dtype=float), 1.0)
-        nodes[0] = v[:-1]
+        v = np.append(x0, 1.0)
+        nodes[0] = x0
         for k, E in enumerate(maps):  # one small product per arc, not per time step
             v = E @ v
             nodes[k + 1] = v[:-1]
+        nodes.flags.writeable = False
+        maps.flags.writeable = False
+        self._propagated = (*self.__dict__.get("_propagated", ())[-1:], (key, (nodes, maps)))
         return nodes, maps
 
     def sample_arcs(self, starts, levels, durations, count: int):

@@ -47,15 +47,19 @@ class LinearPontryagin:
     x0 : ndarray
     levels : ndarray, shape (N + 1,)
     edges : ndarray, shape (N + 2,)
+    transitions : ndarray, shape (N + 2, n, n), optional
+        ``Ψ`` at the edges when the caller has them already.
     """
 
-    def __init__(self, dynamics, x0, levels, edges):
+    def __init__(self, dynamics, x0, levels, edges, transitions=None):
         self.dyn = dynamics
         self.levels = levels
         self.edges = edges
         self.durations = np.diff(edges)
         self.nodes, _ = dynamics.propagate(x0, levels, self.durations)
-        self.transitions = dynamics.costate_transition(edges)  # Ψ at 0, each switch, tf
+        # Ψ at 0, each switch, tf
+        self.transitions = (dynamics.costate_transition(edges) if transitions is None
+                            else transitions)
         if levels.ndim == 2:  # several inputs: which input switches at which boundary
             self.switch_pairs = np.argwhere(levels[:-1] != levels[1:])
         else:
@@ -147,8 +151,8 @@ class BackwardLinearPontryagin(LinearPontryagin):
     :class:`LinearPontryagin` takes ``λ(0)``; :meth:`initial_costate` converts.
     """
 
-    def __init__(self, dynamics, x0, levels, edges):
-        super().__init__(dynamics, x0, levels, edges)
+    def __init__(self, dynamics, x0, levels, edges, transitions=None):
+        super().__init__(dynamics, x0, levels, edges, transitions)
         # e^{Aᵀ(tf − t)} at 0, each switch, tf (λ at each edge from μ)
         self.backward = dynamics.transitions(edges[-1] - edges).transpose(0, 2, 1)
 

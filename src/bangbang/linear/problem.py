@@ -57,10 +57,12 @@ def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
     scale = np.linalg.norm(np.hstack([A, B]), 2)
     if scale == 0.0:
         return 0.0
-    margin = np.inf
-    for eigenvalue in np.linalg.eigvals(A):
-        pencil = np.hstack([A - eigenvalue * np.eye(n), B])
-        margin = min(margin, np.linalg.svd(pencil, compute_uv=False)[-1])
+    # one batched SVD of the n pencils [A - λI, B] (a loop of n SVDs costs n calls)
+    eigenvalues = np.linalg.eigvals(A)
+    pencils = np.zeros((n, n, n + B.shape[1]), dtype=eigenvalues.dtype)
+    pencils[:, :, :n] = A[None, :, :] - eigenvalues[:, None, None] * np.eye(n)[None, :, :]
+    pencils[:, :, n:] = B[None, :, :]
+    margin = np.linalg.svd(pencils, compute_uv=False)[:, -1].min()
     return float(margin / scale)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -77,12 +78,16 @@ def newton_step(J: np.ndarray, F: np.ndarray):
     return -(Vt.T @ ((U.T @ F) / sigma)), rcond
 
 
-def _conditioned_step(J: np.ndarray, F: np.ndarray, rows: np.ndarray | None):
+def _conditioned_step(J: np.ndarray, F: np.ndarray, basis: Callable[[], np.ndarray | None] | None):
     """:func:`newton_step`, and when ``J`` looks singular, the step of the same equations
-    taken in ``rows`` (a basis that separates the modes), each row equilibrated: the Newton
-    step of a square system is unchanged by such a change of rows, its conditioning is not."""
+    taken in the rows ``basis()`` gives (a basis that separates the modes), each row
+    equilibrated: the Newton step of a square system is unchanged by such a change of rows,
+    its conditioning is not."""
     delta, rcond = newton_step(J, F)
-    if delta is not None or rows is None or rows.shape[1] != J.shape[0]:
+    if delta is not None or basis is None:
+        return delta, rcond
+    rows = basis()
+    if rows is None or rows.shape[1] != J.shape[0]:
         return delta, rcond
     M, G = rows @ J, rows @ F
     norms = np.linalg.norm(M, axis=1)
@@ -93,14 +98,17 @@ def _conditioned_step(J: np.ndarray, F: np.ndarray, rows: np.ndarray | None):
 
 
 def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_iter,
-                   what: str, levels, rows: np.ndarray | None = None):
+                   what: str, levels, rows: Callable[[], np.ndarray | None] | None = None,
+                   floor: float = 0.0):
     """Damped Newton with the safeguards of :func:`shoot`.
 
     ``z[:edges]`` are ``(t_1, …, t_N, tf)`` and must stay ordered in ``(0, tf)``; any further
     entries (co-states) are free.  ``residual(z, want_jacobian)`` returns ``(F, J or None,
     evaluations)``; ``complete_jacobian(z, F)`` supplies ``J`` when the residual did not.
-    ``rows`` (optional, square) is a basis in which a singular-looking ``J`` is tried again
-    (:func:`_conditioned_step`).
+    ``rows`` (optional) gives a square basis in which a singular-looking ``J`` is tried again
+    (:func:`_conditioned_step`); it is called only then.  ``floor`` is the residual's
+    rounding level: a converged iterate at or below it is not polished (nothing is left to
+    gain, and each chord step costs an evaluation).
     """
     try:
         F, J, evaluations = residual(z, True)
@@ -119,7 +127,7 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
         if norm <= tol:
             # polish: up to two chord steps with the last Jacobian, kept only if they help,
             # take the residual from `tol` down to the rounding floor at almost no cost
-            for _ in range(_POLISH_STEPS):
+            for _ in range(_POLISH_STEPS if norm > floor else 0):
                 trial = z - np.linalg.lstsq(J, F, rcond=None)[0]
                 if not times_ordered(trial):
                     break

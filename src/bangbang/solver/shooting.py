@@ -76,6 +76,21 @@ def maneuver_size(problem: Problem) -> float:
     return float(np.linalg.norm(end_conditions(problem, problem.x0)))
 
 
+#: The end conditions' rounding level, in units of ``eps·max(‖x0‖, ‖xf‖, ‖xf − x0‖)``: on the
+#: benchmark grid, Newton's last quadratic step lands at 0.5-4 of them and a chord step after it
+#: gains nothing measurable (1.1e-15 → 8e-16) for an evaluation.
+_FLOOR_UNITS = 8.0
+
+
+def _rounding_floor(problem: Problem) -> float:
+    """The residual below which a converged shooting is not polished further."""
+    if problem.target is not None:
+        return 0.0  # a target set's residual has its own scale: always polish
+    size = max(float(np.linalg.norm(problem.x0)), float(np.linalg.norm(problem.xf)),
+               maneuver_size(problem))
+    return _FLOOR_UNITS * float(np.finfo(float).eps) * size
+
+
 def _evaluate(problem: Problem, levels, z, method, fd_step, residual=None):
     """Residual at ``z`` and, for ``method`` "exact" or "fd", the Jacobian (else None)."""
     evaluations = 0
@@ -181,10 +196,13 @@ def shoot(
     scale = maneuver_size(problem)
     # the end conditions in modal rows, for a Jacobian that unstable or fast modes make look
     # singular (linear problems with a target point)
-    rows = (getattr(problem.dynamics, "modal_rows", None)
+    # (linear problems with a target point; an eigendecomposition, made only when needed)
+    dynamics = problem.dynamics
+    rows = ((lambda: dynamics.modal_rows)
             if problem.is_linear and problem.target is None else None)
     outcome = damped_newton(residual, complete_jacobian, z, len(z), step=step, tol=tol * scale,
-                             max_iter=max_iter, what="‖x(tf) - xf‖", levels=levels, rows=rows)
+                             max_iter=max_iter, what="‖x(tf) - xf‖", levels=levels, rows=rows,
+                             floor=_rounding_floor(problem))
     z = outcome.z
     return ShootingResult(
         converged=outcome.status == ShootingStatus.CONVERGED, status=outcome.status,
