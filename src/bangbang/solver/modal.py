@@ -50,6 +50,10 @@ _NEAR = 0.02
 #: Horizons of the dual start, as fractions below tf(N−1): the first is the tightest; the
 #: others lift the reach distance well above the LP tolerances (1e-7) for degenerate cases.
 _DUAL_SHORTFALLS = (1e-9, 1e-7, 1e-5)
+#: Grid cells per period of the new mode near the switches, in the order tried by the dual
+#: start (24 variants of the 10-mode hub, EI 60-140, Jh 3-10: all certified either way, in
+#: 16.5 s in all against 20.1 s with the order 20, 10, 40).
+_CELLS_PER_PERIOD = (6, 20, 10, 40)
 
 
 def _modal(problem: TimeOptimalProblem) -> ModalInfo:
@@ -140,8 +144,10 @@ def _dual_start(problem: TimeOptimalProblem, previous: BangBang, settings: dict)
     More conditions cannot shorten the optimum, so ``tf(N−1)·(1 − 1e-9)`` is too short for the
     N-mode problem and the reach LP's dual there is a co-state estimate (see
     :func:`bangbang.initial.lp_dual_structure`).  The grid is fine only around the previous
-    design's switches: a twentieth of the new mode's period there (the new design's shortest
-    arcs span about three such cells), coarse elsewhere.  When the new mode costs almost no
+    design's switches, coarse elsewhere: first a sixth of the new mode's period there (the
+    dual only has to show the structure, which Newton then makes exact: 365 cells and 22 ms
+    for the hub's N = 9 against 942 cells and 110 ms at a twentieth), then a twentieth, a
+    tenth and a fortieth.  When the new mode costs almost no
     time (tf grows by ~1e-9), the reach distance at that horizon is near HiGHS's tolerances,
     the dual is nearly degenerate and the structure it shows depends on the grid and the
     horizon: coarser and finer grids and shorter horizons are tried before giving up (seen
@@ -150,7 +156,7 @@ def _dual_start(problem: TimeOptimalProblem, previous: BangBang, settings: dict)
     period = 2 * math.pi / float(_modal(problem).frequencies[_modal(problem).modes])
     for shortfall in _DUAL_SHORTFALLS:
         horizon = previous.final_time * (1 - shortfall)
-        for cells_per_period in (20, 10, 40):
+        for cells_per_period in _CELLS_PER_PERIOD:
             solution = _dual_attempt(problem, previous, horizon, period / cells_per_period,
                                      settings)
             if solution is not None:
