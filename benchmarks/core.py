@@ -12,13 +12,13 @@ import statistics
 import subprocess
 import sys
 import time
+from contextlib import nullcontext
 
-import numpy as np
 from _timing import median_seconds
 
 import bangbang
 import bangbang.starts.heuristic
-from bangbang.core.threads import owned_blas_threads
+from bangbang.analysis.direct import fsolve_shooting
 
 
 def table2() -> None:
@@ -38,60 +38,45 @@ def table2() -> None:
     print()
 
 
-def fsolve_shooting(problem, levels, switch_times, final_time):
-    """A hand-written shooting a user might write instead: ``scipy.optimize.fsolve`` on
-    ``x(tf; z) - xf`` with arcs by ``expm``, handed the right structure and guess (it
-    searches no structure and proves nothing)."""
-    from scipy.linalg import expm
-    from scipy.optimize import fsolve
+def targets() -> None:
+    """The performance issue's targets, interleaved in one run: each case with the default
+    BLAS threads (bangbang limits its own) and under a caller's one-thread limit."""
+    from threadpoolctl import ThreadpoolController
 
-    n = problem.n
-    A, B = problem.A, problem.B
-
-    def residual(z):
-        edges = np.concatenate([[0.0], z])
-        x = problem.x0.copy()
-        for level, duration in zip(levels, np.diff(edges), strict=True):
-            M = np.zeros((n + 1, n + 1))
-            M[:n, :n], M[:n, n] = A, B * level
-            x = (expm(M * duration) @ np.append(x, 1.0))[:n]
-        return x - problem.xf
-
-    return fsolve(residual, np.append(switch_times, final_time), xtol=1e-13)
-
-
-def single_threaded(function):
-    """``function`` under the same one-thread BLAS limit bangbang uses (a fair comparison)."""
-    def run(*args):
-        with owned_blas_threads():
-            return function(*args)
-    return run
-
-
-def versus_fsolve() -> None:
-    """bangbang (its own start, shooting and certificate) against fsolve given the answer's
-    structure and a heuristic guess, interleaved in one run."""
     problem = bangbang.models.two_mass_spring()
+    robust = bangbang.robustify(problem, "k")
+    hard = bangbang.models.get("hard-spring").problem()
     guess = bangbang.starts.heuristic.heuristic_guesses(problem)[0]
-    cases = {
-        "bangbang.solve (start + shooting + certificate)": lambda: bangbang.solve(problem),
-        "fsolve + expm, structure and guess given": lambda: single_threaded(fsolve_shooting)(
-            problem, guess.levels, guess.switch_times, guess.final_time),
+    cases = {  # name: (function, target in seconds, repeats per round)
+        "benchmark solve + certificate": (lambda: bangbang.solve(problem), 0.5e-3, 40),
+        "fsolve + expm, structure and guess given":
+            (lambda: fsolve_shooting(problem, guess), None, 40),
+        "robust to k, solve + certificate": (lambda: bangbang.solve(robust), 1.5e-3, 20),
+        "hard spring, solve + certificate": (lambda: bangbang.solve(hard), 40e-3, 2),
     }
-    samples = {name: [] for name in cases}
-    for function in cases.values():
+    controller = ThreadpoolController()
+    modes = {"default threads": None, "1 thread (caller)": 1}
+    samples = {(name, mode): [] for name in cases for mode in modes}
+    for function, _, _ in cases.values():
         function()
     for _ in range(5):
-        for name, function in cases.items():
-            for _ in range(40):
-                start = time.perf_counter()
-                function()
-                samples[name].append(time.perf_counter() - start)
-    medians = {name: statistics.median(v) for name, v in samples.items()}
-    ours = medians["bangbang.solve (start + shooting + certificate)"]
-    print(f"benchmark, interleaved medians (load {os.getloadavg()[0]:.2f}):")
-    for name, seconds in medians.items():
-        print(f"  {name:<50} {seconds * 1e3:7.2f} ms  ({seconds / ours:4.2f}× bangbang)")
+        for name, (function, _, repeats) in cases.items():
+            for mode, limit in modes.items():
+                with controller.limit(limits=limit, user_api="blas") if limit else nullcontext():
+                    for _ in range(repeats):
+                        start = time.perf_counter()
+                        function()
+                        samples[name, mode].append(time.perf_counter() - start)
+    medians = {key: statistics.median(v) for key, v in samples.items()}
+    print(f"targets, interleaved medians of 5 rounds (load {os.getloadavg()[0]:.2f} at the end)")
+    print(f"  {'case':<42} {'default threads':>16} {'1 thread':>10} {'target':>9}")
+    for name, (_, target, _) in cases.items():
+        default, single = medians[name, "default threads"], medians[name, "1 thread (caller)"]
+        goal = f"{target * 1e3:.1f} ms" if target else ""
+        print(f"  {name:<42} {default * 1e3:13.2f} ms {single * 1e3:7.2f} ms {goal:>9}")
+    ours = medians["benchmark solve + certificate", "default threads"]
+    theirs = medians["fsolve + expm, structure and guess given", "default threads"]
+    print(f"  fsolve / bangbang: {theirs / ours:.2f} (target: > 1, bangbang faster)")
 
 
 def speed() -> None:
@@ -110,5 +95,5 @@ def speed() -> None:
 
 if __name__ == "__main__":
     table2()
-    versus_fsolve()
+    targets()
     speed()

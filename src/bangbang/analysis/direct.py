@@ -5,7 +5,11 @@
     intervals, IPOPT (optional extra ``bench``);
 (c) the parameter-optimisation approach of the paper's references [1–6]: minimise ``tf`` over
     the switch times subject to the boundary conditions, with scipy's SLSQP (finite-difference
-    gradients, as in those references).
+    gradients, as in those references);
+(d) a hand-written shooting: ``scipy.optimize.fsolve`` on ``x(tf; z) − xf`` with arcs by
+    ``expm``, handed the answer's structure and a guess (it searches no structure);
+(e) the fine-grid LP: bisection on the horizon, each horizon an LP feasibility question on
+    ``N`` zero-order-hold cells (HiGHS), switch times read off the grid control.
 
 All are measured in one run on the same machine, and their switch times are compared with the
 certified ones.  Only (a) proves optimality.
@@ -18,11 +22,14 @@ from typing import Any
 
 import numpy as np
 
+from ..core.control import BangBang
 from ..linear.problem import TimeOptimalProblem
 from ..solver.solve import solve
 from ..starts.heuristic import heuristic_guesses
+from ..starts.lp import reach_matrix
 
-__all__ = ["casadi_available", "compare", "direct_casadi", "format_rows", "parameter_optimisation"]
+__all__ = ["casadi_available", "compare", "direct_casadi", "format_rows", "fsolve_shooting",
+           "lp_bisection", "parameter_optimisation"]
 
 
 def casadi_available() -> bool:
@@ -111,6 +118,92 @@ def parameter_optimisation(problem: TimeOptimalProblem, guess) -> dict:
             "switch_times": result.x[:-1], "success": bool(result.success), "proven": False}
 
 
+def fsolve_shooting(problem: TimeOptimalProblem, guess) -> dict:
+    """``fsolve`` on ``x(tf; z) − xf``, arcs by ``scipy.linalg.expm``, the structure given.
+
+    What a user might write instead of bangbang when the structure is known: it searches no
+    structure and proves nothing.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+    guess : BangBang
+        The structure (levels) and the first switch times and tf.
+    """
+    from scipy.linalg import expm
+    from scipy.optimize import fsolve
+
+    started = time.perf_counter()
+    n, A, B = problem.n, problem.A, problem.B
+
+    def residual(z):
+        x = problem.x0.copy()
+        for level, duration in zip(guess.levels, np.diff(np.concatenate([[0.0], z])),
+                                   strict=True):
+            M = np.zeros((n + 1, n + 1))
+            M[:n, :n], M[:n, n] = A, B * level
+            x = (expm(M * duration) @ np.append(x, 1.0))[:n]
+        return x - problem.xf
+
+    z, _, flag, _ = fsolve(residual, np.append(guess.switch_times, guess.final_time),
+                           xtol=1e-13, full_output=True)
+    return {"method": "fsolve + expm (structure and guess given)",
+            "seconds": time.perf_counter() - started, "final_time": float(z[-1]),
+            "switch_times": z[:-1], "success": flag == 1, "proven": False}
+
+
+def lp_bisection(problem: TimeOptimalProblem, cells: int = 200, rel_gap: float = 1e-6) -> dict:
+    """Minimum time by bisection on the horizon, each an LP on ``cells`` uniform cells.
+
+    The horizon is feasible when HiGHS finds a grid control reaching the target within
+    ``1e-9`` of the maneuver (scaled rows); the bracket starts at ``[0, 2 T]`` with ``T`` the
+    heuristic guess's time, doubled until feasible.  Switch times are read off the grid
+    control of the shortest feasible horizon.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+    cells : int
+        Grid size.
+    rel_gap : float
+        The bisection stops when the bracket is this small relative to its upper end.
+    """
+    from scipy.optimize import linprog
+
+    started = time.perf_counter()
+
+    def feasible(horizon: float):
+        G, target = reach_matrix(problem, horizon, np.linspace(0.0, horizon, cells + 1))
+        scale = np.maximum(np.max(np.abs(G), axis=1), 1e-300)
+        tolerance = 1e-9 * max(float(np.linalg.norm(target / scale)), 1.0)
+        result = linprog(np.zeros(cells),
+                         A_ub=np.vstack([G / scale[:, None], -G / scale[:, None]]),
+                         b_ub=np.concatenate([target / scale + tolerance,
+                                              -target / scale + tolerance]),
+                         bounds=[(problem.umin, problem.umax)] * cells, method="highs")
+        return result.x if result.status == 0 else None
+
+    upper = 2.0 * heuristic_guesses(problem)[0].final_time
+    control = feasible(upper)
+    while control is None and upper < 1e6:
+        upper *= 2.0
+        control = feasible(upper)
+    lower = 0.0
+    while control is not None and upper - lower > rel_gap * upper:
+        middle = 0.5 * (lower + upper)
+        found = feasible(middle)
+        if found is None:
+            lower = middle
+        else:
+            upper, control = middle, found
+    success = control is not None
+    values = control if success else np.zeros(cells)
+    return {"method": f"LP bisection, N = {cells} cells (HiGHS)",
+            "seconds": time.perf_counter() - started, "final_time": upper,
+            "switch_times": _switches_from_grid(values, upper, problem.umax, problem.umin),
+            "success": success, "proven": False}
+
+
 def compare(cases, intervals=(50, 200, 800), *, include_casadi: bool | None = None) -> list:
     """Run every method on every ``(label, problem[, solver][, intervals])`` case.
 
@@ -145,6 +238,12 @@ def compare(cases, intervals=(50, 200, 800), *, include_casadi: bool | None = No
             "success": reference.success, "proven": reference.success}]
         guess = heuristic_guesses(problem)[0]
         entries.append(parameter_optimisation(problem, guess))
+        # the answer's own structure, from the heuristic guess's times where it has as many
+        # switches, else from the answer nudged by 1 % (a user who knows the structure)
+        given = guess if np.array_equal(guess.levels, reference.levels) else BangBang(
+            reference.levels, reference.switch_times * 1.01, reference.final_time * 1.01)
+        entries.append(fsolve_shooting(problem, given))
+        entries.append(lp_bisection(problem))
         if include_casadi:
             entries += [direct_casadi(problem, N, guess.final_time) for N in grid_sizes]
         for entry in entries:
