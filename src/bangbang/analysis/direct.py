@@ -147,9 +147,11 @@ def fsolve_shooting(problem: TimeOptimalProblem, guess) -> dict:
 
     z, _, flag, _ = fsolve(residual, np.append(guess.switch_times, guess.final_time),
                            xtol=1e-13, full_output=True)
+    # fsolve knows no ordering: a root with a negative arc is no control
+    ordered = bool(np.all(np.diff(np.concatenate([[0.0], z])) > 0))
     return {"method": "fsolve + expm (structure and guess given)",
             "seconds": time.perf_counter() - started, "final_time": float(z[-1]),
-            "switch_times": z[:-1], "success": flag == 1, "proven": False}
+            "switch_times": z[:-1], "success": flag == 1 and ordered, "proven": False}
 
 
 def lp_bisection(problem: TimeOptimalProblem, cells: int = 200, rel_gap: float = 1e-6) -> dict:
