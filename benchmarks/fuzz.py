@@ -34,6 +34,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import itertools
 import json
 import re
 import signal
@@ -452,6 +453,38 @@ def _is_oscillatory(A):
     return bool(np.any(np.abs(np.linalg.eigvals(A).imag) > 1e-9))
 
 
+#: Growth bands of the transition maps over the horizon (see ``bangbang.linear.reach``).
+GROWTH_BANDS = (1.0, 1e2, 1e4, 1e6, 1e8, 1e10, 1e12, 1e16, np.inf)
+
+
+def _growth_table(records) -> str:
+    """Certified share by how much the dynamics grow over the horizon, among the problems
+    not shown unreachable: beyond 1e12 double precision leaves < 4 digits in x(tf)."""
+    from bangbang.linear.reach import RESOLVABLE_GROWTH
+
+    reach = [r for r in records if r["outcome"] != "rejected" and r.get("reachable") is not False]
+    for r in reach:  # records saved before the growth was recorded: from the seed
+        if "growth" not in r:
+            horizon = r.get("final_time") if r["outcome"] == "certified" else (
+                r.get("reach_horizon") or r.get("final_time"))
+            r["growth"] = _growth(np.array(generate(r["seed"])["A"]), horizon)
+    lines = ["\ncertified by growth max(‖e^(AT)‖, ‖e^(-AT)‖) over the horizon (problems not "
+             "shown unreachable):"]
+    for low, high in itertools.pairwise(GROWTH_BANDS):
+        sel = [r for r in reach if r.get("growth") is not None and low <= r["growth"] < high]
+        good = sum(r["outcome"] == "certified" and not false_certificate(r) for r in sel)
+        rate = f"{100 * good / len(sel):5.1f} %" if sel else "    -  "
+        lines.append(f"  {low:8.0e} – {high:<8.0e} {len(sel):5d} problems, {good:5d} "
+                     f"certified ({rate})")
+    resolvable = [r for r in reach if r.get("growth") is not None
+                  and r["growth"] < RESOLVABLE_GROWTH]
+    good = sum(r["outcome"] == "certified" and not false_certificate(r) for r in resolvable)
+    if resolvable:
+        lines.append(f"  resolvable (growth < {RESOLVABLE_GROWTH:.0e}): {good} of "
+                     f"{len(resolvable)} certified ({100 * good / len(resolvable):.1f} %)")
+    return "\n".join(lines)
+
+
 def run_one(seed: int, brute: bool = True, lp: bool = True, **restrict) -> dict:
     """Generate, build, solve and check the problem of ``seed``: one record.
 
@@ -505,7 +538,24 @@ def run_one(seed: int, brute: bool = True, lp: bool = True, **restrict) -> dict:
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
     rec["check_time"] = time.perf_counter() - checks_started
+    horizon = rec.get("final_time") if rec["outcome"] == "certified" else (
+        rec.get("reach_horizon") or rec.get("final_time"))
+    rec["growth"] = _growth(A, horizon)
     return rec
+
+
+def _growth(A, horizon) -> float | None:
+    """``max(‖e^{AT}‖₁, ‖e^{−AT}‖₁)`` at the horizon (inf on overflow; None without one):
+    how many digits double precision leaves in x(tf) and the co-states."""
+    from scipy.linalg import expm
+
+    if horizon is None or not np.isfinite(horizon) or horizon <= 0:
+        return None
+    with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        growth = max(float(np.abs(expm(A * horizon)).sum(axis=0).max()),
+                     float(np.abs(expm(-A * horizon)).sum(axis=0).max()))
+    return growth if np.isfinite(growth) else float("inf")
 
 
 def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
@@ -712,6 +762,7 @@ def summarise(records, wall, jobs):
     order = sorted(rows, key=lambda k: (k[0] == "all", str(k[0]).zfill(3), k[1] == "all", k[1]))
     for key in order:
         lines.append(row(key, rows[key]))
+    lines.append(_growth_table(records))
     lines.append(f"\nwall {wall:.1f} s for {len(records)} problems at --jobs {jobs}: "
                  f"{len(records) / wall:.2f} problems/s")
     # details

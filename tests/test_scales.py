@@ -161,3 +161,35 @@ def test_a_linearisation_at_the_target_that_cannot_be_solved_falls_back_to_the_s
 
     assert sol.final_time == pytest.approx(quad(lambda x: 1 / (x - x**3 + 1), -2, 0)[0],
                                            rel=1e-8)
+
+
+def test_growth_beyond_double_precision_is_named_in_the_failure():
+    """Fuzz seed 39 (benchmarks/fuzz.py): a dense 5-state system with an unstable mode
+    (rate 1.66) and a stable one (-1.61); the LP puts the minimum time near 19 s, where the
+    transition maps grow by ~1e14 and x(tf) keeps about 2 digits.  The failure says so."""
+    from bangbang.linear.reach import RESOLVABLE_GROWTH, transition_growth
+
+    A = [[0.2338872853944215, 0.14523875436827388, -0.6902929441706037, -0.9281847468033096,
+          0.27338644248478283],
+         [0.3416772896190278, 1.5111702567662961, -0.4850242784773844, 0.32564647334678015,
+          0.13764971286662775],
+         [-0.17278400928652202, -1.0196347085645487, -1.1704565752542588, 1.5497400573247124,
+          -0.3850407244711279],
+         [1.6100877832815184, 0.5665202121635993, -0.4894270765434693, 0.3661903552848715,
+          -1.189848344903724],
+         [-0.3641020054839089, 0.025799825513490027, 0.2687389789242935, -0.3882033063518507,
+          -0.7915468567651408]]
+    B = [0.13126239304400508, -0.3483221062992647, -0.1133162729476088, 1.0099503614363063,
+         1.3706796822834308]
+    xf = [12.546162538389437, 8.408098494560727, 30.98053739554084, 0.6529314069360206,
+          19.13323440080622]
+    problem = bangbang.TimeOptimalProblem(A, B, np.zeros(5), xf, umax=2.7281420065954523)
+    solution = bangbang.solve(problem, init="lp")
+    assert not solution.success
+    assert transition_growth(problem, solution.final_time) > RESOLVABLE_GROWTH
+    assert "correct digits, too few for the tolerance" in solution.message
+    # a well-conditioned failure is not blamed on precision
+    benchmark = bangbang.models.two_mass_spring()
+    assert transition_growth(benchmark, 4.2) < 1e3
+    failed = bangbang.solve(benchmark, bangbang.BangBang([1.0, -1.0], [2.0], 4.2), max_iter=1)
+    assert not failed.success and "correct digits" not in failed.message

@@ -6,7 +6,13 @@ import numpy as np
 
 from .problem import TimeOptimalProblem
 
-__all__ = ["held_at_rest", "unreachable_reason"]
+__all__ = [
+    "RESOLVABLE_GROWTH",
+    "held_at_rest",
+    "transition_growth",
+    "unreachable_reason",
+    "unresolvable_reason",
+]
 
 
 def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
@@ -66,3 +72,37 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
             if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
                 return True
     return False
+
+
+#: Largest growth of the transition maps over the horizon at which the end conditions can
+#: still be met to the solver's tolerance: x(tf) is computed with a relative error of about
+#: ``eps · growth`` (the co-states likewise, backward), so from 1e12 on fewer than 4 digits
+#: are left.  In the fuzz's 300 seeds, 1 of the 44 reachable problems beyond it was
+#: certified, against 95 of the 144 below it.
+RESOLVABLE_GROWTH = 1e12
+
+
+def transition_growth(problem: TimeOptimalProblem, horizon: float) -> float:
+    """``max(‖e^{A T}‖₁, ‖e^{−A T}‖₁)``: how much the states (forward) or the co-states
+    (backward) grow over the horizon ``T`` (inf when it overflows)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        maps = problem.dynamics.transitions([horizon, -horizon])
+        growth = float(np.max(np.abs(maps).sum(axis=1)))
+    return growth if np.isfinite(growth) else float("inf")
+
+
+def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | None:
+    """Why a failed solve may not be the solver's fault: the dynamics grow by more than
+    :data:`RESOLVABLE_GROWTH` over ``horizon``, so double precision cannot resolve the end
+    conditions to the tolerance (None when they grow less)."""
+    if not (np.isfinite(horizon) and horizon > 0):
+        return None
+    growth = transition_growth(problem, horizon)
+    if growth < RESOLVABLE_GROWTH:
+        return None
+    digits = max(0.0, 16.0 - np.log10(growth)) if np.isfinite(growth) else 0.0
+    return (f"over the horizon of {horizon:.4g} s the states or the co-states grow by "
+            f"{growth:.1e} (‖e^(A t)‖, forward or backward), so in double precision x(tf) and "
+            f"the switching function keep about {digits:.0f} correct digits, too few for the "
+            "tolerance: rescale the model (remove modes far faster, slower or more unstable "
+            "than the maneuver), or shorten the maneuver")

@@ -14,7 +14,7 @@ from ..core.errors import InputError, SolveError
 from ..core.settings import INIT_METHODS, Settings
 from ..core.threads import owns_blas_threads
 from ..linear.problem import TimeOptimalProblem
-from ..linear.reach import unreachable_reason
+from ..linear.reach import unreachable_reason, unresolvable_reason
 from ..nonlinear.problem import NonlinearProblem
 from ..starts.base import NoCandidate, Start, StartInfo, StartStrategy
 from ..starts.continuation import follow, homotopy_problem
@@ -227,6 +227,10 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
                 f"any start gave a candidate ({'; '.join(tried)}); raise `time_budget`, or "
                 "give a guess", settings, StartInfo("none", requested, len(tried)))
         raise SolveError("no initial guess could be formed: " + "; ".join(tried))
+    if not best.success and isinstance(problem, TimeOptimalProblem) and (
+            note := unresolvable_reason(problem, float(best.final_time))):
+        # a hard problem, not necessarily a bad start: said first (after an unreachable target)
+        best.message = f"{note}; {best.message}"
     beyond = [exc for exc in declined if isinstance(exc, NoHorizon)]
     if beyond and not best.converged:  # a start that reached the target refutes it
         # the LP saw nothing reach in a time span where later means more: say that first
