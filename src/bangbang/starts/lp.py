@@ -23,6 +23,8 @@ __all__ = ["NoHorizon", "banded_edges", "lp_dual_structure", "lp_guess", "lp_qui
 
 #: The scaled distance to the target below which a horizon counts as long enough.
 _LP_REACHED = 1e-9
+#: A refined grid must reach the target within this factor of the bracket before it.
+_REBRACKET = 1.5
 
 
 #: Arcs shorter than this many cells trigger a finer grid (they may be mis-resolved).
@@ -202,6 +204,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             guess = _free_inputs_from_primal(problem, guess, eta, upper * grid,
                                              duals[upper][2])
         cell = np.diff(grid) * lower
+        grid_before = grid
         if (len(guess.switch_times) == 0 or _resolved(guess, grid * lower)
                 or refinements >= refine or len(grid) > _MAX_CELLS):
             break
@@ -216,6 +219,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             grid = _band(grid, guess, lower, float(np.min(guess.durations)), period)
         refinements += 1
         # refined grids are not nested: bracket again, starting next to the old bracket
+        before = (guess, costate0, grid_before, upper)
         short, duals = [], {}
         lower, upper = lower * (1 - 1e-3), upper * (1 + 1e-3)
         while (gap := distance(lower)) <= _LP_REACHED and lower > floor:
@@ -225,6 +229,16 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         while (gap := distance(upper)) > _LP_REACHED:
             short.append((upper, gap))
             lower, upper = upper, upper * 1.01
+            if upper > _REBRACKET * before[3]:
+                # the refined grid reaches nothing near the old bracket (a degenerate
+                # refinement: fuzz seed 215 grew it 1 % at a time from 0.38 to 3.8 s in 400
+                # LPs, and ended with a structure that misses the target by 5): keep the
+                # structure of the grid before it
+                guess, costate0, grid, upper = before
+                break
+        else:
+            continue
+        break
     info = {"cells": len(grid) - 1, "grid_final_time": upper, "lp_solves": solves,
             "refinements": refinements, "costate0": [float(v) for v in costate0]}
     return guess, info
