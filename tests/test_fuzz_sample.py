@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import bangbang
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -110,3 +112,18 @@ def test_sample_unrestricted():
     _, exceptions, false = _sample(range(N_SAMPLE), stop_early=True, max_n=2)
     assert not exceptions, _describe(exceptions)
     assert not false, _describe(false)
+
+
+def test_a_degenerate_refinement_keeps_the_grid_before_it():
+    """Fuzz seed 215: the LP start's refined grid reached nothing near the old bracket, and
+    the re-bracketing grew it 1 % at a time from 0.38 s to 3.8 s (432 LPs), ending with a
+    structure that missed the target by 5 (‖xf‖ = 0.3).  Now it stops within 1.5× of the
+    first bracket and keeps the first grid's structure."""
+    from bangbang.starts.lp import lp_guess
+
+    p = fuzz.generate(215)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    _, info = lp_guess(problem)
+    assert info["lp_solves"] < 100
+    assert info["grid_final_time"] < 0.6
