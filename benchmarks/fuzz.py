@@ -337,58 +337,6 @@ def reach_lp(A, B, x0, xf, umin, umax, T, cells=LP_CELLS):
     return float(np.max(np.abs(Gs @ v - rs))), v
 
 
-#: The relative separation that rounding cannot fake: the arcs are exact matrix exponentials
-#: (relative error ~1e-15 times the growth), ηᵀ(xf − x) cancels to ~1e-16 of |η|‖xf − x0‖.
-SEPARATION_TOL = 1e-12
-
-
-def separation_gap(A, B, x0, xf, umin, umax, horizon, eta, points: int = 20001):
-    """``ηᵀxf − max_{x ∈ R(T)} ηᵀx`` relative to ``|η|·‖xf − x0‖`` (> 0: xf is not reachable
-    at ``T``), or None when it cannot be told from rounding.
-
-    The reachable set ``R(T)`` is convex and its support in the direction ``η`` is reached
-    by the bang-bang control ``u = umax`` where ``σ(s) = ηᵀ e^{A(T−s)} B > 0``.  σ is sampled
-    on ``points`` nodes, its zeros refined by bisection and the control simulated exactly
-    (matrix exponentials); a zero located to ``δ`` errs by ``O(|σ'| δ²)`` in the support.
-    """
-    from scipy.optimize import brentq
-
-    eta = np.asarray(eta, dtype=float)
-    scale = float(np.linalg.norm(eta)) * max(float(np.linalg.norm(xf - x0)), 1e-300)
-    if not (np.isfinite(scale) and scale > 0 and horizon > 0):
-        return None
-
-    def sigma(s):
-        return float(eta @ expm(A * (horizon - s)) @ B)
-
-    nodes = np.linspace(0.0, horizon, points)
-    step = expm(A * (nodes[1] - nodes[0]))
-    values = np.empty(points)
-    row = eta.copy()  # ηᵀ e^{A(T − s)} from s = T backward
-    for k in range(points - 1, -1, -1):
-        values[k] = row @ B
-        row = row @ step
-    zeros = []
-    for k in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):
-        # the recurrence's rounding may move a zero across a node: widen to a true bracket
-        for width in range(4):
-            a, b = nodes[max(k - width, 0)], nodes[min(k + 1 + width, points - 1)]
-            if sigma(a) * sigma(b) < 0:
-                zeros.append(brentq(sigma, a, b, xtol=1e-15 * horizon))
-                break
-        else:
-            return None  # a zero that cannot be bracketed: no verdict
-    zeros = sorted(set(zeros))
-    edges = np.concatenate([[0.0], zeros, [horizon]])
-    x = np.asarray(x0, dtype=float)
-    for a, b in itertools.pairwise(edges):
-        u = umax if sigma(0.5 * (a + b)) > 0 else umin
-        x = _exact_arc(A, B, x, u, b - a)
-    gap = float(eta @ (xf - x)) / scale
-    # below ~1e-9 of the maneuver, rounding of the arcs could decide the sign
-    return gap if abs(gap) > SEPARATION_TOL else None
-
-
 def lp_check(A, B, x0, xf, umin, umax, tf, bisect=True):
     """LP at fractions of tf up to 0.995·tf, then the LP's minimum time by bisection."""
     out = {}
@@ -654,17 +602,9 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
         lp = lp_check(A, B, x0, xf, umin, umax, tf, bisect)
         out.update(lp)
         if lp["lp_faster"]:
+            out["kinds"].append("lp")
             f, s = lp["lp_early"]
-            # the LP's "reach" is within its tolerances; a hyperplane that separates xf from
-            # the whole reachable set at that horizon refutes it (a proof, whatever its source)
-            gap = None
-            if sol.certificate is not None and sol.certificate.costate0 is not None:
-                lam_tf = expm(-A.T * tf) @ np.asarray(sol.certificate.costate0, dtype=float)
-                gap = separation_gap(A, B, x0, xf, umin, umax, f * tf, -lam_tf)
-            out["lp_separation"] = gap
-            if gap is None or not gap > 0:
-                out["kinds"].append("lp")
-                out["problems"].append(f"the LP reaches xf at {f:g}·tf (residual {s:.1e})")
+            out["problems"].append(f"the LP reaches xf at {f:g}·tf (residual {s:.1e})")
         # (c) brute force
         n = len(x0)
         if brute and n <= 3:

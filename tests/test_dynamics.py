@@ -56,16 +56,33 @@ def test_sample_powers_matches_repeated_products(count):
             expected = E[k] @ expected
 
 
-def test_propagate_keeps_its_last_results_read_only_and_keyed_by_every_input():
+def test_propagate_keeps_its_last_results_keyed_by_every_input():
+    """The memo returns equal results for equal inputs, copies a caller may edit, and a
+    fresh computation for any input that differs (review: subclasses and several inputs)."""
     dynamics = make_dynamics(np.array([[0.0, 1.0], [-1.0, 0.0]]), np.array([0.0, 1.0]))
     levels, durations = np.array([1.0, -1.0]), np.array([0.5, 0.7])
     nodes, maps = dynamics.propagate([1.0, 0.0], levels, durations)
-    again, _ = dynamics.propagate([1.0, 0.0], levels, durations)
-    assert again is nodes and not nodes.flags.writeable and not maps.flags.writeable
-    with pytest.raises(ValueError):
-        nodes[0, 0] = 2.0
+    nodes[0, 0], maps[0, 0, 0] = 99.0, 99.0  # the caller's own copies
+    again, maps_again = dynamics.propagate([1.0, 0.0], levels, durations)
+    fresh, fresh_maps = type(dynamics)(dynamics.A, dynamics.B).propagate([1.0, 0.0], levels,
+                                                                         durations)
+    assert np.array_equal(again, fresh) and np.array_equal(maps_again, fresh_maps)
     for x0, lv, du in (([1.0, 1e-300], levels, durations), ([1.0, 0.0], -levels, durations),
                        ([1.0, 0.0], levels, durations + np.array([0.0, 1e-15]))):
         other, _ = dynamics.propagate(x0, lv, du)
         fresh = type(dynamics)(dynamics.A, dynamics.B).propagate(x0, lv, du)[0]
-        assert other is not nodes and np.array_equal(other, fresh)
+        assert np.array_equal(other, fresh)
+
+
+@pytest.mark.parametrize("inputs", [1, 3])
+def test_batched_and_looped_pbh_margins_agree(inputs, monkeypatch):
+    """The PBH margin from one batched SVD (small n) equals the one pencil at a time (large
+    n), complex eigenvalues included."""
+    from bangbang.linear import problem as module
+
+    rng = np.random.default_rng(inputs)
+    A, B = rng.normal(size=(6, 6)), rng.normal(size=(6, inputs))
+    batched = module.controllability_margin(A, B)
+    monkeypatch.setattr(module, "_BATCHED_PENCILS", 0)
+    assert module.controllability_margin(A, B) == pytest.approx(batched, rel=1e-12)
+    assert np.iscomplexobj(np.linalg.eigvals(A))

@@ -93,3 +93,5 @@ def test_a_bare_name_or_number_is_checked_like_any_expression():
         parse_expression("k", NAMES).evaluate({"k": float("inf")})
     assert parse_expression("k", NAMES).evaluate({"k": 2}) == 2.0
     assert parse_expression("2.5", NAMES).evaluate({}) == 2.5
+    with pytest.raises(InputError, match="beyond the range of floating point"):
+        parse_expression("k", NAMES).evaluate({"k": 10**400})  # an int too large for a float

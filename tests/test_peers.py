@@ -36,3 +36,22 @@ def test_comparison_rows_without_casadi():
     assert len(rows) == 4 and methods[0].startswith("bangbang")
     assert rows[0]["proven"] and not any(row["proven"] for row in rows[1:])
     assert all(row["success"] for row in rows)
+
+
+def test_peers_that_do_not_apply_are_left_out_not_raised():
+    """An oscillator moved far needs more switches than n − 1: fsolve has more unknowns than
+    equations and is left out of the comparison (review finding: it raised); the LP runs."""
+    import pytest
+
+    from bangbang.core.errors import InputError
+
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [0, 0], [5, 0])
+    optimum = bangbang.solve(problem)
+    assert len(optimum.switch_times) > problem.n - 1
+    rows = compare([("oscillator", problem)], include_casadi=False)
+    methods = [row["method"] for row in rows]
+    assert not any(m.startswith("fsolve") for m in methods)
+    assert any(m.startswith("LP bisection") for m in methods)
+    with pytest.raises(InputError, match="n − 1 switches"):
+        fsolve_shooting(problem, optimum.control)
+

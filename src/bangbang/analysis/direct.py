@@ -23,13 +23,14 @@ from typing import Any
 import numpy as np
 
 from ..core.control import BangBang
+from ..core.errors import InputError
 from ..linear.problem import TimeOptimalProblem
 from ..solver.solve import solve
 from ..starts.heuristic import heuristic_guesses
 from ..starts.lp import reach_matrix
 
-__all__ = ["casadi_available", "compare", "direct_casadi", "format_rows", "fsolve_shooting",
-           "lp_bisection", "parameter_optimisation"]
+__all__ = ["casadi_available", "compare", "direct_casadi", "format_rows", "fsolve_applies",
+           "fsolve_shooting", "lp_bisection", "parameter_optimisation"]
 
 
 def casadi_available() -> bool:
@@ -133,6 +134,10 @@ def fsolve_shooting(problem: TimeOptimalProblem, guess) -> dict:
     from scipy.linalg import expm
     from scipy.optimize import fsolve
 
+    if not fsolve_applies(problem, guess):
+        raise InputError("fsolve_shooting needs one input, a target point and n − 1 switches "
+                         f"(as many unknowns as states): got {problem.inputs} input(s) and "
+                         f"{len(guess.switch_times)} switches for {problem.n} states")
     started = time.perf_counter()
     n, A, B = problem.n, problem.A, problem.B
 
@@ -154,6 +159,13 @@ def fsolve_shooting(problem: TimeOptimalProblem, guess) -> dict:
             "switch_times": z[:-1], "success": flag == 1 and ordered, "proven": False}
 
 
+def fsolve_applies(problem: TimeOptimalProblem, guess) -> bool:
+    """Whether :func:`fsolve_shooting` can run: one input, a target point, and as many
+    unknowns (switch times and tf) as states."""
+    return (problem.inputs == 1 and problem.target is None
+            and len(guess.switch_times) + 1 == problem.n)
+
+
 def lp_bisection(problem: TimeOptimalProblem, cells: int = 200, rel_gap: float = 1e-6) -> dict:
     """Minimum time by bisection on the horizon, each an LP on ``cells`` uniform cells.
 
@@ -172,6 +184,8 @@ def lp_bisection(problem: TimeOptimalProblem, cells: int = 200, rel_gap: float =
     """
     from scipy.optimize import linprog
 
+    if problem.inputs != 1 or problem.target is not None:
+        raise InputError("lp_bisection handles one input and a target point")
     started = time.perf_counter()
 
     def feasible(horizon: float):
@@ -244,8 +258,10 @@ def compare(cases, intervals=(50, 200, 800), *, include_casadi: bool | None = No
         # switches, else from the answer nudged by 1 % (a user who knows the structure)
         given = guess if np.array_equal(guess.levels, reference.levels) else BangBang(
             reference.levels, reference.switch_times * 1.01, reference.final_time * 1.01)
-        entries.append(fsolve_shooting(problem, given))
-        entries.append(lp_bisection(problem))
+        if fsolve_applies(problem, given):  # square systems only
+            entries.append(fsolve_shooting(problem, given))
+        if problem.inputs == 1 and problem.target is None:
+            entries.append(lp_bisection(problem))
         if include_casadi:
             entries += [direct_casadi(problem, N, guess.final_time) for N in grid_sizes]
         for entry in entries:

@@ -101,12 +101,16 @@ class Expression:
         body = self.tree.body
         # a number or a bare name (most matrix entries): no tree walk (a study builds
         # thousands of problems, 29 entries each for the benchmark)
-        if isinstance(body, ast.Constant):
-            result = float(body.value)  # type: ignore[arg-type]  # a validated number
-        elif isinstance(body, ast.Name) and isinstance(values.get(body.id), float | int):
-            result = float(values[body.id])
-        else:
-            result = self._walk(body, values)
+        try:
+            if isinstance(body, ast.Constant):
+                result = float(body.value)  # type: ignore[arg-type]  # a validated number
+            elif isinstance(body, ast.Name) and isinstance(values.get(body.id), float | int):
+                result = float(values[body.id])
+            else:
+                result = self._walk(body, values)
+        except OverflowError:  # an integer beyond the range of floating point
+            raise InputError(f"expression `{_clip(self.text)}` cannot be evaluated: a result is"
+                             " beyond the range of floating point (about 1e308)") from None
         if not math.isfinite(result):
             raise InputError(f"expression `{self.text}` evaluates to {result}")
         return result

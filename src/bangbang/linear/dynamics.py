@@ -171,11 +171,11 @@ class LinearDynamics:
         levels = np.asarray(levels, dtype=float)
         durations = np.asarray(durations, dtype=float)
         # the certificate propagates the shooting's last iterate again: the last two results
-        # are kept (read-only), keyed by their exact inputs
+        # are kept, keyed by their exact inputs (callers get copies to do with as they like)
         key = (x0.tobytes(), levels.tobytes(), levels.shape, durations.tobytes())
-        for known, result in self.__dict__.get("_propagated", ()):
+        for known, (nodes, maps) in self.__dict__.get("_propagated", ()):
             if known == key:
-                return result
+                return nodes.copy(), maps.copy()
         maps = self.arc_maps(levels, durations)
         nodes = np.empty((len(maps) + 1, self.n))
         v = np.append(x0, 1.0)
@@ -183,9 +183,8 @@ class LinearDynamics:
         for k, E in enumerate(maps):  # one small product per arc, not per time step
             v = E @ v
             nodes[k + 1] = v[:-1]
-        nodes.flags.writeable = False
-        maps.flags.writeable = False
-        self._propagated = (*self.__dict__.get("_propagated", ())[-1:], (key, (nodes, maps)))
+        self._propagated = (*self.__dict__.get("_propagated", ())[-1:],
+                            (key, (nodes.copy(), maps.copy())))
         return nodes, maps
 
     def sample_arcs(self, starts, levels, durations, count: int):

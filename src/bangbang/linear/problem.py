@@ -29,6 +29,8 @@ __all__ = ["TimeOptimalProblem", "controllability_margin"]
 #: uncontrollable within a relative perturbation of 1e-9 — far below any model's accuracy, and
 #: the time-optimal control of such a pair cannot be computed reliably in double precision.
 CONTROLLABILITY_TOL = 1e-9
+#: Up to this many states the PBH pencils are decomposed in one batched call.
+_BATCHED_PENCILS = 32
 
 
 def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
@@ -57,12 +59,16 @@ def controllability_margin(A: np.ndarray, B: np.ndarray) -> float:
     scale = np.linalg.norm(np.hstack([A, B]), 2)
     if scale == 0.0:
         return 0.0
-    # one batched SVD of the n pencils [A - λI, B] (a loop of n SVDs costs n calls)
     eigenvalues = np.linalg.eigvals(A)
-    pencils = np.zeros((n, n, n + B.shape[1]), dtype=eigenvalues.dtype)
-    pencils[:, :, :n] = A[None, :, :] - eigenvalues[:, None, None] * np.eye(n)[None, :, :]
-    pencils[:, :, n:] = B[None, :, :]
-    margin = np.linalg.svd(pencils, compute_uv=False)[:, -1].min()
+    if n <= _BATCHED_PENCILS:
+        # one batched SVD of the n pencils [A - λI, B]: a loop of n SVDs costs n calls
+        pencils = np.zeros((n, n, n + B.shape[1]), dtype=eigenvalues.dtype)
+        pencils[:, :, :n] = A[None, :, :] - eigenvalues[:, None, None] * np.eye(n)[None, :, :]
+        pencils[:, :, n:] = B[None, :, :]
+        margin = float(np.linalg.svd(pencils, compute_uv=False)[:, -1].min())
+    else:  # the batch would hold n³ numbers (163 MB at n = 150): one pencil at a time
+        margin = min(float(np.linalg.svd(np.hstack([A - eigenvalue * np.eye(n), B]),
+                                         compute_uv=False)[-1]) for eigenvalue in eigenvalues)
     return float(margin / scale)
 
 

@@ -78,7 +78,8 @@ def newton_step(J: np.ndarray, F: np.ndarray):
     return -(Vt.T @ ((U.T @ F) / sigma)), rcond
 
 
-def _conditioned_step(J: np.ndarray, F: np.ndarray, basis: Callable[[], np.ndarray | None] | None):
+def _conditioned_step(J: np.ndarray, F: np.ndarray,
+                      basis: Callable[[], np.ndarray | None] | np.ndarray | None):
     """:func:`newton_step`, and when ``J`` looks singular, the step of the same equations
     taken in the rows ``basis()`` gives (a basis that separates the modes), each row
     equilibrated: the Newton step of a square system is unchanged by such a change of rows,
@@ -86,7 +87,7 @@ def _conditioned_step(J: np.ndarray, F: np.ndarray, basis: Callable[[], np.ndarr
     delta, rcond = newton_step(J, F)
     if delta is not None or basis is None:
         return delta, rcond
-    rows = basis()
+    rows = basis() if callable(basis) else basis
     if rows is None or rows.shape[1] != J.shape[0]:
         return delta, rcond
     M, G = rows @ J, rows @ F
@@ -98,15 +99,17 @@ def _conditioned_step(J: np.ndarray, F: np.ndarray, basis: Callable[[], np.ndarr
 
 
 def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_iter,
-                   what: str, levels, rows: Callable[[], np.ndarray | None] | None = None,
+                   what: str, levels,
+                   rows: Callable[[], np.ndarray | None] | np.ndarray | None = None,
                    floor: float = 0.0):
     """Damped Newton with the safeguards of :func:`shoot`.
 
     ``z[:edges]`` are ``(t_1, …, t_N, tf)`` and must stay ordered in ``(0, tf)``; any further
     entries (co-states) are free.  ``residual(z, want_jacobian)`` returns ``(F, J or None,
     evaluations)``; ``complete_jacobian(z, F)`` supplies ``J`` when the residual did not.
-    ``rows`` (optional) gives a square basis in which a singular-looking ``J`` is tried again
-    (:func:`_conditioned_step`); it is called only then.  ``floor`` is the residual's
+    ``rows`` (optional: an array, or a callable giving one) is a square basis in which a
+    singular-looking ``J`` is tried again (:func:`_conditioned_step`); a callable is called
+    only then.  ``floor`` is the residual's
     rounding level: a converged iterate at or below it is not polished (nothing is left to
     gain, and each chord step costs an evaluation).
     """

@@ -235,6 +235,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
                 # LPs, and ended with a structure that misses the target by 5): keep the
                 # structure of the grid before it
                 guess, costate0, grid, upper = before
+                refinements -= 1
                 break
         else:
             continue
