@@ -116,11 +116,9 @@ class Expression:
         return result
 
     def _walk(self, body: ast.AST, values: Mapping[str, float]) -> float:
+        """The tree walk of :meth:`evaluate` (an overflow is left to the caller's message)."""
         try:
             return float(_evaluate(body, values))
-        except OverflowError:
-            raise InputError(f"expression `{_clip(self.text)}` cannot be evaluated: a result is"
-                             " beyond the range of floating point (about 1e308)") from None
         except (ZeroDivisionError, ValueError, TypeError) as exc:
             raise InputError(f"expression `{self.text}` cannot be evaluated: {exc}") from None
 

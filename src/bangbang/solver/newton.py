@@ -109,9 +109,8 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
     evaluations)``; ``complete_jacobian(z, F)`` supplies ``J`` when the residual did not.
     ``rows`` (optional: an array, or a callable giving one) is a square basis in which a
     singular-looking ``J`` is tried again (:func:`_conditioned_step`); a callable is called
-    only then.  ``floor`` is the residual's
-    rounding level: a converged iterate at or below it is not polished (nothing is left to
-    gain, and each chord step costs an evaluation).
+    only then.  ``floor`` is the residual's rounding level: a converged iterate at or below
+    it is not polished (nothing is left to gain, and each chord step costs an evaluation).
     """
     try:
         F, J, evaluations = residual(z, True)
