@@ -217,3 +217,14 @@ def test_solve_of_a_modal_problem_continues_over_the_modes_by_itself():
     np.testing.assert_allclose(sol.switch_times, designed.switch_times, rtol=0, atol=1e-9)
     # other starts still run when asked for
     assert bangbang.solve(hub.problem(modes=1), init="lp").init["method"] != "continuation"
+
+
+def test_design_sequence_without_evaluation_gives_the_same_designs():
+    """``evaluate=False`` (what ``solve`` uses) skips only the full-model evaluation."""
+    hub = bangbang.models.get("hub-appendages")
+    full = bangbang.design_sequence(hub, None, max_modes=2)
+    bare = bangbang.design_sequence(hub, None, max_modes=2, evaluate=False)
+    assert [d["evaluation"] for d in bare] == [None] * 3
+    assert all(d["evaluation"]["residual_energy"] >= 0 for d in full)
+    for a, b in zip(full, bare, strict=True):
+        assert np.array_equal(a["solution"].switch_times, b["solution"].switch_times)

@@ -251,7 +251,8 @@ class HubAppendagesModel:
 
         def continue_over_modes():
             designs = design_sequence(self, problem.parameters, max_modes=modal.modes,
-                                      assumed_modes=modal.assumed_modes, **settings.to_dict())
+                                      assumed_modes=modal.assumed_modes, evaluate=False,
+                                      **settings.to_dict())
             last = designs[-1]["solution"]
             if not last.success or designs[-1]["modes"] != modal.modes:
                 raise SolveError(f"the mode-by-mode continuation stopped at N = "

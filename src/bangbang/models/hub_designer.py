@@ -18,7 +18,8 @@ __all__ = ["design_sequence"]
 
 @owns_blas_threads
 def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
-                    max_modes: int = 2, assumed_modes: int = 10, **settings) -> list[dict]:
+                    max_modes: int = 2, assumed_modes: int = 10, evaluate: bool = True,
+                    **settings) -> list[dict]:
     """Certified designs for rigid + 0, 1, …, ``max_modes`` modes, each evaluated on the full
     model (rigid + ``assumed_modes`` modes).
 
@@ -29,6 +30,9 @@ def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
     max_modes : int
     assumed_modes : int
         Modes of the evaluation model (and the most a design can include).
+    evaluate : bool, default True
+        Evaluate each design on the full model; without, ``evaluation`` is None (``solve``'s
+        own use of the sequence, which needs only the last design: 25 ms less for 10 modes).
     **settings
         Passed to :func:`bangbang.solve` (``jacobian``, ``tol``, …).
 
@@ -54,7 +58,8 @@ def design_sequence(model, parameters: Mapping[str, float] | None = None, *,
             solution = solve(problem, **settings)
         else:
             solution = next_mode_design(problem, previous.control, settings, solve)
-        evaluation = model.evaluate(solution.control, values, assumed_modes)
+        evaluation = (model.evaluate(solution.control, values, assumed_modes) if evaluate
+                      else None)
         designs.append({"modes": modes, "solution": solution, "evaluation": evaluation,
                         "seconds": time.perf_counter() - started})
         if not solution.success:
