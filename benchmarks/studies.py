@@ -77,7 +77,7 @@ def dask_part(out: Path, quick: bool) -> dict:
     print(f"dask: {lines} lines of the {size}-point grid on a LocalCluster, 2 workers "
           f"({_load()})", flush=True)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
             distributed.Client(cluster) as client:
         dask_table = bangbang.study.sweep(MODEL, grid_spec, scheduler=client)
         count = 500

@@ -306,7 +306,7 @@ def test_local_workers_give_the_serial_result(big, tmp_path):
 def cluster():
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as local, \
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as local, \
             distributed.Client(local) as client:
         yield client
 
