@@ -127,3 +127,16 @@ def test_a_degenerate_refinement_keeps_the_grid_before_it():
     _, info = lp_guess(problem)
     assert info["lp_solves"] < 100
     assert info["grid_final_time"] < 0.6
+
+
+def test_a_dual_orthogonal_to_the_final_velocity_still_gives_its_structure():
+    """Fuzz seed 51 (a target on a switching surface): the LP's dual is orthogonal to f(tf),
+    so no scale makes H(T) = 0.  The structure is returned without a co-state estimate (the
+    shooting fits its own) instead of the LP start failing."""
+    from bangbang.starts.lp import lp_guess
+
+    p = fuzz.generate(51)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    guess, info = lp_guess(problem)
+    assert "costate0" not in info and guess.final_time > 0

@@ -241,7 +241,8 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             continue
         break
     info = {"cells": len(grid) - 1, "grid_final_time": upper, "lp_solves": solves,
-            "refinements": refinements, "costate0": [float(v) for v in costate0]}
+            "refinements": refinements,
+            **({} if costate0 is None else {"costate0": [float(v) for v in costate0]})}
     return guess, info
 
 
@@ -266,7 +267,7 @@ def lp_quick_guess(problem: TimeOptimalProblem, *, cells: int = 32):
     guess, costate0 = _dual_structure(problem, horizon, eta, 4096, grid)
     guess = _free_inputs_from_primal(problem, guess, eta, grid, None)
     return guess, {"cells": cells, "lp_solves": 1, "lower_bound": bound,
-                   "costate0": [float(v) for v in costate0]}
+                   **({} if costate0 is None else {"costate0": [float(v) for v in costate0]})}
 
 
 def rigid_body_bound(problem: TimeOptimalProblem) -> float | None:
@@ -406,8 +407,9 @@ def lp_dual_structure(problem: TimeOptimalProblem, horizon: float, edges: np.nda
     Returns
     -------
     guess : BangBang
-    costate0 : ndarray
-        ``λ(0)`` scaled so that ``H(T) = 0``.
+    costate0 : ndarray or None
+        ``λ(0)`` scaled so that ``H(T) = 0``; None when the dual is orthogonal to the final
+        velocity (no scale makes ``H(T) = 0``).
     """
 
     epsilon, eta, _ = _reach_lp(problem, horizon, edges)
@@ -513,7 +515,8 @@ def _free_inputs_from_primal(problem: TimeOptimalProblem, guess: BangBang, eta, 
 
 
 def _scaled_costate0(problem: TimeOptimalProblem, guess: BangBang, eta):
-    """``λ(0)`` from the dual ``η`` (``λ(T) = −η``), scaled so that ``H(T) = 0``."""
+    """``λ(0)`` from the dual ``η`` (``λ(T) = −η``), scaled so that ``H(T) = 0`` (None when
+    ``η ⊥ f(tf)`` leaves no scale)."""
     dyn = problem.dynamics
     horizon, levels = guess.final_time, guess.levels
     lam_final = -eta
@@ -524,8 +527,10 @@ def _scaled_costate0(problem: TimeOptimalProblem, guess: BangBang, eta):
         end = dyn.endpoint(problem.x0, levels, guess.edges, jacobian=False)[0]
     f_final = dyn.rhs(end, levels[-1])
     work = float(lam_final @ f_final)
-    if not (np.isfinite(work) and abs(work) > 1e-300):  # η ⊥ f(tf): no scale for H = 0
-        raise SolveError("the LP dual gives no co-state estimate at this horizon")
+    if not (np.isfinite(work) and abs(work) > 1e-300):
+        # η ⊥ f(tf): no scale for H = 0, but the structure stands (a target on a switching
+        # surface, fuzz seed 51); the shooting fits its own co-states to it
+        return None
     return costate0 * (-1.0 / work)
 
 
