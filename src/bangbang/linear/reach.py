@@ -77,8 +77,8 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
 #: Largest growth of the transition maps over the horizon at which the end conditions can
 #: still be met to the solver's tolerance: x(tf) is computed with a relative error of about
 #: ``eps · growth`` (the co-states likewise, backward), so from 1e12 on fewer than 4 digits
-#: are left.  In the fuzz's seeds 0-299, 1 of the 43 problems beyond it that were not shown
-#: unreachable was certified, against 96 of the 145 below it.
+#: are left.  In the fuzz's seeds 0-299, 1 of the 42 problems beyond it that were not shown
+#: unreachable was certified, against 96 of the 146 below it.
 RESOLVABLE_GROWTH = 1e12
 
 
