@@ -147,13 +147,12 @@ def certify_set(problem: Problem, levels, switch_times, final_time: float, *,
         grid["t"].append(times[arc])
         grid["x"].append(states)
         grid["lambda"].append(lam)
-        own_index = np.flatnonzero(values == levels[arc])
-        grid["H"].append(1.0 + work[:, own_index[0] if len(own_index) else 0])
+        own = (int(np.flatnonzero(values == levels[arc])[0]) if np.any(values == levels[arc])
+               else 0)
+        grid["H"].append(1.0 + work[:, own])
         # two values: the twin's switching function (φ = λᵀb for an affine f); u = v₂ where
         # it is negative
         grid["phi"].append((work[:, -1] - work[:, 0]) / (values[-1] - values[0]))
-        own = (int(np.flatnonzero(values == levels[arc])[0]) if np.any(values == levels[arc])
-               else 0)
         others = np.delete(work, own, axis=1)
         gap = np.min(others, axis=1) - work[:, own]
         work_scale = max(work_scale, float(np.max(np.abs(work))))

@@ -89,6 +89,17 @@ def _pairs(levels: np.ndarray) -> np.ndarray:
     return np.argwhere(grid[:-1] != grid[1:])
 
 
+def _ties(levels: np.ndarray, weight: float):
+    """The ties of H at the switches, ``φ_j(t_i)·jump = step``: the ``(boundary, input)``
+    pairs, the level jumps ``u_ij − u_{i+1,j}`` and the fuel steps
+    ``c(|u_{i+1,j}| − |u_ij|)``."""
+    grid = levels.reshape(len(levels), -1)
+    boundary, column = _pairs(levels).T
+    jumps = grid[boundary, column] - grid[boundary + 1, column]
+    steps = weight * (np.abs(grid[boundary + 1, column]) - np.abs(grid[boundary, column]))
+    return boundary, column, jumps, steps
+
+
 def fuel_value(levels, switch_times, final_time: float) -> float:
     """``∫|u| dt`` of a piecewise-constant control (``Σ_j ∫|u_j| dt`` with several inputs)."""
     edges = np.concatenate([[0.0], np.asarray(switch_times, dtype=float), [final_time]])
@@ -102,17 +113,13 @@ def _switch_rows(context, problem: Problem, levels: np.ndarray, weight: float):
     ``fᵀΨ(tf) λ(0) = −1 − c Σ_j |u_Nj|``."""
     n = problem.n
     B = np.asarray(problem.dynamics.B).reshape(n, -1)
-    grid = levels.reshape(len(levels), -1)
-    pairs = _pairs(levels)
-    boundary, column = pairs[:, 0], pairs[:, 1]
-    jumps = grid[boundary, column] - grid[boundary + 1, column]
+    boundary, column, jumps, rhs = _ties(levels, weight)
     rows = np.einsum("ka,kab->kb", B.T[column], context.transitions[1 + boundary]) * jumps[
         :, None]
-    rhs = weight * (np.abs(grid[boundary + 1, column]) - np.abs(grid[boundary, column]))
     f_final = problem.dynamics.rhs(context.nodes[-1], levels[-1])
     h_row = f_final @ context.transitions[-1]
-    return rows.reshape(len(pairs), n), rhs, h_row, -1.0 - weight * float(
-        np.sum(np.abs(grid[-1])))
+    return rows.reshape(len(jumps), n), rhs, h_row, -1.0 - weight * float(
+        np.sum(np.abs(levels.reshape(len(levels), -1)[-1])))
 
 
 def shoot_fuel(problem: Problem, levels, switch_times, final_time: float, costate0, *,
@@ -146,13 +153,9 @@ def shoot_fuel(problem: Problem, levels, switch_times, final_time: float, costat
     # one tie per input switching at each boundary (simultaneous switches: more ties than
     # boundaries, solved in the least-squares sense by Gauss–Newton)
     Bm = np.asarray(B).reshape(n, -1)
-    grid = levels.reshape(switches + 1, -1)
-    pairs = _pairs(levels)
-    boundary, column = pairs[:, 0], pairs[:, 1]
-    jumps = grid[boundary, column] - grid[boundary + 1, column]
-    cost_steps = weight * (np.abs(grid[boundary + 1, column]) - np.abs(grid[boundary, column]))
-    last_fuel = weight * float(np.sum(np.abs(grid[-1])))
-    ties_count = len(pairs)
+    boundary, column, jumps, cost_steps = _ties(levels, weight)
+    last_fuel = weight * float(np.sum(np.abs(levels.reshape(switches + 1, -1)[-1])))
+    ties_count = len(jumps)
 
     def residual(trial, want_jacobian):
         tf = trial[switches] if free_time else horizon

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.contracts import Problem
 from ..core.errors import InputError
-from ..core.records import end_residual
+from ..core.records import condition_count, end_residual
 from ..core.settings import Settings
 from ..core.threads import owns_blas_threads
 from .newton import ShootingStatus, damped_newton
@@ -82,12 +82,12 @@ def maneuver_size(problem: Problem) -> float:
 _FLOOR_UNITS = 8.0
 
 
-def _rounding_floor(problem: Problem) -> float:
-    """The residual below which a converged shooting is not polished further."""
+def _rounding_floor(problem: Problem, maneuver: float) -> float:
+    """The residual below which a converged shooting is not polished further
+    (``maneuver``: :func:`maneuver_size`)."""
     if problem.target is not None:
         return 0.0  # a target set's residual has its own scale: always polish
-    size = max(float(np.linalg.norm(problem.x0)), float(np.linalg.norm(problem.xf)),
-               maneuver_size(problem))
+    size = max(float(np.linalg.norm(problem.x0)), float(np.linalg.norm(problem.xf)), maneuver)
     return _FLOOR_UNITS * float(np.finfo(float).eps) * size
 
 
@@ -195,14 +195,13 @@ def shoot(
     # stops a huge one above its rounding floor
     scale = maneuver_size(problem)
     # the end conditions in modal rows, for a Jacobian that unstable or fast modes make look
-    # singular (linear problems with a target point)
-    # (linear problems with a target point; an eigendecomposition, made only when needed)
+    # singular (linear problems with a target point; an eigendecomposition, made only then)
     dynamics = problem.dynamics
     rows = ((lambda: dynamics.modal_rows)
             if problem.is_linear and problem.target is None else None)
     outcome = damped_newton(residual, complete_jacobian, z, len(z), step=step, tol=tol * scale,
                              max_iter=max_iter, what="‖x(tf) - xf‖", levels=levels, rows=rows,
-                             floor=_rounding_floor(problem))
+                             floor=_rounding_floor(problem, scale))
     z = outcome.z
     return ShootingResult(
         converged=outcome.status == ShootingStatus.CONVERGED, status=outcome.status,
@@ -321,7 +320,7 @@ def _nonlinear_extremal(problem: Problem, levels, switch_times, final_time: floa
     """
     levels, z = _extremal_unknowns(problem, levels, switch_times, final_time, costate0)
     switches, n = len(levels) - 1, problem.n
-    ends = len(end_conditions(problem, problem.x0))
+    ends = condition_count(problem)
 
     def edges_of(trial):
         return np.concatenate([[0.0], trial[: switches + 1]])

@@ -14,12 +14,14 @@ from ..nonlinear.problem import NonlinearProblem
 from .base import NoCandidate, SolveFunction
 from .heuristic import newton_length
 
-__all__ = ["arc_optimisation_start", "from_linearisation", "linearised_solution",
-           "nonlinear_heuristic"]
+__all__ = ["ARC_STARTS", "arc_optimisation_start", "from_linearisation",
+           "linearised_solution", "nonlinear_heuristic"]
 
 #: Arc-length optimisation starts: tf as multiples of the linearised optimum's, each from
 #: either bound (the F-8 aircraft's optimum, 5 switches for 3 states, comes from 1.5 and 2).
 _ARC_FACTORS = (1.5, 2.0)
+#: How many arc-optimisation starts there are (each factor from either bound).
+ARC_STARTS = 2 * len(_ARC_FACTORS)
 
 #: Per problem (problems are immutable and hashed by identity): the linearised optimum for
 #: each set of settings, and the ranked evenly spaced guesses.
@@ -130,7 +132,6 @@ def _several_input_guesses(problem: NonlinearProblem, settings: Settings,
     return sorted(guesses, key=lambda g: newton_length(problem, g))
 
 
-
 def arc_optimisation_start(problem: NonlinearProblem, settings: Settings, solve: SolveFunction,
                            rank: int):
     """``2n + 3`` alternating arcs, evenly spaced, optimised in their lengths (SLSQP:
@@ -144,7 +145,7 @@ def arc_optimisation_start(problem: NonlinearProblem, settings: Settings, solve:
 
     if problem.inputs != 1 or problem.target is not None or problem.nominal is not None:
         raise NoCandidate
-    if rank >= 2 * len(_ARC_FACTORS):
+    if rank >= ARC_STARTS:
         raise NoCandidate
     scale = _time_scale(problem, settings, solve)
     factor = _ARC_FACTORS[rank // 2]

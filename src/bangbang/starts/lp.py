@@ -204,7 +204,6 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             guess = _free_inputs_from_primal(problem, guess, eta, upper * grid,
                                              duals[upper][2])
         cell = np.diff(grid) * lower
-        grid_before = grid
         if (len(guess.switch_times) == 0 or _resolved(guess, grid * lower)
                 or refinements >= refine or len(grid) > _MAX_CELLS):
             break
@@ -213,13 +212,13 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         reduced = reduced.reshape(len(grid) - 1, -1)  # a column per input
         changes = np.flatnonzero(np.any(np.sign(reduced[:-1]) * np.sign(reduced[1:]) < 0,
                                         axis=1)) + 1
+        before = (guess, costate0, grid, upper)  # kept when the refined grid fails
         if refinements == 0 and len(changes) and float(np.max(cell[changes])) > period / 4:
             grid = _windows(grid, changes, lower, period / 6)
         else:
             grid = _band(grid, guess, lower, float(np.min(guess.durations)), period)
         refinements += 1
         # refined grids are not nested: bracket again, starting next to the old bracket
-        before = (guess, costate0, grid_before, upper)
         short, duals = [], {}
         lower, upper = lower * (1 - 1e-3), upper * (1 + 1e-3)
         while (gap := distance(lower)) <= _LP_REACHED and lower > floor:

@@ -62,7 +62,6 @@ def optimise_arcs(problem: Problem, guess: BangBang, *, max_iter: int = 100) -> 
     The paper's references [1–6] (parameter optimisation of the switch times); D. Kraft,
     "A software package for sequential quadratic programming", DFVLR-FB 88-28, 1988 (SLSQP).
     """
-    from scipy.optimize import minimize
 
     levels = np.asarray(guess.levels, dtype=float)
     arcs = len(levels)
@@ -83,7 +82,7 @@ def optimise_arcs(problem: Problem, guess: BangBang, *, max_iter: int = 100) -> 
 
     w0 = np.asarray(guess.durations, dtype=float)
     try:
-        result = _minimise(minimize, evaluate, w0, arcs, max_iter)
+        result = _minimise(evaluate, w0, arcs, max_iter)
     except IntegrationError as exc:  # a trial the optimiser tried blew up (finite escape)
         raise SolveError(f"the arc-length optimisation left the region where the arcs can be "
                          f"integrated ({exc})") from None
@@ -95,7 +94,10 @@ def optimise_arcs(problem: Problem, guess: BangBang, *, max_iter: int = 100) -> 
     return _merged(levels, w)
 
 
-def _minimise(minimize, evaluate, w0, arcs: int, max_iter: int):
+def _minimise(evaluate, w0, arcs: int, max_iter: int):
+    """SLSQP on the arc lengths: least tf subject to the end conditions."""
+    from scipy.optimize import minimize
+
     return minimize(lambda w: float(np.sum(w)), w0, jac=lambda w: np.ones(arcs),
                     method="SLSQP", bounds=[(0.0, None)] * arcs,
                     constraints=[{"type": "eq", "fun": lambda w: evaluate(w)[0],

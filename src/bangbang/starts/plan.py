@@ -17,7 +17,12 @@ from ..linear.problem import TimeOptimalProblem
 from ..nonlinear.problem import NonlinearProblem
 from .base import NoCandidate, SolveFunction, Start, StartStrategy
 from .heuristic import heuristic_guesses
-from .linearisation import arc_optimisation_start, from_linearisation, nonlinear_heuristic
+from .linearisation import (
+    ARC_STARTS,
+    arc_optimisation_start,
+    from_linearisation,
+    nonlinear_heuristic,
+)
 from .lp import lp_guess, lp_quick_guess
 
 __all__ = ["QUICK_ITERATIONS", "DefaultStarts"]
@@ -61,7 +66,7 @@ class DefaultStarts:
             # optima with more switches than the generic count: spare arcs, optimised
             plan += [Start("arc-optimisation",
                            partial(arc_optimisation_start, nonlinear, settings, solve, k))
-                     for k in range(4)]
+                     for k in range(ARC_STARTS)]
             return plan
         linear = cast(TimeOptimalProblem, problem)
         simple = linear.inputs == 1 and linear.target is None
