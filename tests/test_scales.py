@@ -28,6 +28,20 @@ def test_a_tiny_double_integrator_has_its_true_final_time():
     assert sol.success and sol.final_time == pytest.approx(2 * np.sqrt(1e-15), rel=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1.0, 1e-13, 1e13])
+def test_a_target_on_the_switching_curve_is_certified_in_any_units(scale):
+    # fuzz seed 126: one arc of u = umin reaches xf, so λ(0) is a 1-dimensional family; at
+    # 1e-13 the family's directions had φ 1e-13 of the particular member's and the LP picking
+    # a member could not move along them ("φ has the wrong sign on arc 1")
+    b, umax = 0.419897630749808, 2.783626475220584e-13 * scale
+    duration = 1.6855285643302418  # closed form: x2 = b umax t, x1 = b umax t² / 2
+    xf = [0.5 * b * umax * duration ** 2, b * umax * duration]
+    sol = bangbang.solve(bangbang.TimeOptimalProblem([[0.0, 1.0], [0.0, 0.0]], [0.0, -b],
+                                                     [0.0, 0.0], xf, umax=umax, umin=-umax))
+    assert sol.success and sol.certificate.scope == "global", sol.message
+    assert len(sol.switch_times) == 0 and sol.final_time == pytest.approx(duration, rel=1e-12)
+
+
 @pytest.mark.parametrize("init", ["auto", "continuation"])
 def test_a_start_on_the_switching_curve_needs_no_switch(init):
     # from (2, −2), u = +1 for exactly 2 s reaches the origin: no switch

@@ -760,17 +760,24 @@ def _best_multiplier(context, particular, null, levels, problem: Problem):
     outer_base, outer_directions = outer_columns[0], np.column_stack(outer_columns[1:])
     scale = max(float(np.max(np.abs(base))), float(np.max(np.abs(directions))), 1e-300)
     k = null.shape[1]
+    # each direction in the unit of the particular member's φ: λp is ~1/(|b| umax) and the
+    # null vectors are unit vectors, so in a problem of tiny units (umax ~ 1e-13) their φ are
+    # 1e-13 of λp's, below HiGHS's smallest coefficient (1e-9), and the LP could not move
+    # along them (fuzz seed 126: a double integrator to its switching curve, certified at
+    # unit scale and refused at 1e-13)
+    reach = np.max(np.abs(np.vstack([directions, outer_directions])), axis=0)
+    unit = np.where(reach > 0, scale / np.where(reach > 0, reach, 1.0), 1.0)
     # maximise m subject to base + D c >= m on the central parts and >= 0 on the rest
-    # (scaled), |c| bounded
+    # (scaled), |c| bounded by a thousand times λp's own φ
     cost = np.zeros(k + 1)
     cost[-1] = -1.0
-    A_ub = np.vstack([np.hstack([-directions / scale, np.ones((len(base), 1))]),
-                      np.hstack([-outer_directions / scale, np.zeros((len(outer_base), 1))])])
+    A_ub = np.vstack([np.hstack([-directions * unit / scale, np.ones((len(base), 1))]),
+                      np.hstack([-outer_directions * unit / scale,
+                                 np.zeros((len(outer_base), 1))])])
     b_ub = np.concatenate([base / scale, outer_base / scale])
-    bound = 1e3 * max(1.0, float(np.linalg.norm(particular)))
     result = linprog(cost, A_ub=A_ub, b_ub=b_ub,
-                     bounds=[(-bound, bound)] * k + [(None, None)], method="highs")
+                     bounds=[(-1e3, 1e3)] * k + [(None, None)], method="highs")
     if result.status != 0:
         return particular, False
-    c, margin = result.x[:-1], result.x[-1]
+    c, margin = result.x[:-1] * unit, result.x[-1]
     return particular + null @ c, bool(margin > TOUCH_TOL)
