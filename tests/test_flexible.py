@@ -219,6 +219,32 @@ def test_solve_of_a_modal_problem_continues_over_the_modes_by_itself():
     assert bangbang.solve(hub.problem(modes=1), init="lp").init["method"] != "continuation"
 
 
+def test_the_continuations_answer_is_its_last_step_with_a_full_certificate():
+    """``solve`` returns the continuation's last design as it is (not shot and certified a
+    second time), and the intermediate designs skip the weak-arc trial: the answer's
+    certificate must still be the one a fresh, complete certification gives."""
+    from bangbang.solver.certificate import intermediate_designs
+
+    problem = bangbang.models.get("hub-appendages").problem(modes=5)
+    sol = bangbang.solve(problem)
+    assert sol.problem is problem and sol.init["method"] == "continuation"
+    fresh = bangbang.certify(problem, sol.levels, sol.switch_times, sol.final_time)
+    assert sol.certificate.passed and fresh.passed and fresh.scope == sol.certificate.scope
+    assert fresh.sign_margin == sol.certificate.sign_margin
+    # the context is undone on exit, and leaves the verdict on a refutable extremal alone
+    # outside it (the surface problem of test_structure: two tiny leading arcs)
+    from test_structure import SURFACE_A, SURFACE_B, SURFACE_BOUNDS, SURFACE_XF
+
+    surface = bangbang.TimeOptimalProblem(SURFACE_A, SURFACE_B, [0, 0, 0, 0], SURFACE_XF,
+                                          **SURFACE_BOUNDS)
+    up, down = SURFACE_BOUNDS["umax"], SURFACE_BOUNDS["umin"]
+    near = ([up, down, up, down], [0.0001770442730086628, 0.0006009596509408733,
+                                   1.2851732322312102], 15.409006467859193)
+    with intermediate_designs():
+        assert bangbang.certify(surface, *near).faster is None  # no trial inside
+    assert bangbang.certify(surface, *near).faster is not None
+
+
 def test_design_sequence_without_evaluation_gives_the_same_designs():
     """``evaluate=False`` (what ``solve`` uses) skips only the full-model evaluation."""
     hub = bangbang.models.get("hub-appendages")

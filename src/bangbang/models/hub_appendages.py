@@ -34,6 +34,8 @@ from ..core.errors import InputError, SolveError
 from ..core.records import SCALE_LIMIT, SCALE_RULE, ModalInfo, Outputs
 from ..core.settings import Settings
 from ..linear.problem import TimeOptimalProblem
+from ..solver.certificate import intermediate_designs
+from ..solver.modal import next_mode_design
 from ..starts.base import SolveFunction, Start
 from .hub_designer import design_sequence
 
@@ -250,14 +252,19 @@ class HubAppendagesModel:
             return []
 
         def continue_over_modes():
-            designs = design_sequence(self, problem.parameters, max_modes=modal.modes,
-                                      assumed_modes=modal.assumed_modes, evaluate=False,
-                                      **settings.to_dict())
-            last = designs[-1]["solution"]
-            if not last.success or designs[-1]["modes"] != modal.modes:
-                raise SolveError(f"the mode-by-mode continuation stopped at N = "
-                                 f"{designs[-1]['modes']}: {last.message}")
-            return last.control, {"from_modes": 0, "steps": modal.modes}
+            with intermediate_designs():  # the designs up to N − 1 only lead to the last
+                designs = design_sequence(self, problem.parameters, max_modes=modal.modes - 1,
+                                          assumed_modes=modal.assumed_modes, evaluate=False,
+                                          **settings.to_dict())
+            last, reached = designs[-1]["solution"], designs[-1]["modes"]
+            if last.success and reached == modal.modes - 1:
+                # the last step on `problem` itself: its certified Solution is the answer
+                last, reached = next_mode_design(problem, last.control, settings.to_dict(),
+                                                 solve), modal.modes
+            if not last.success:
+                raise SolveError(f"the mode-by-mode continuation stopped at N = {reached}: "
+                                 f"{last.message}")
+            return last, {"from_modes": 0, "steps": modal.modes}
 
         return [Start("continuation", continue_over_modes)]
 

@@ -8,6 +8,9 @@ that selects each arc's level, its zeros are exactly the switch times and simple
 from __future__ import annotations
 
 import weakref
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, cast
 
@@ -23,7 +26,7 @@ from ..linear.problem import TimeOptimalProblem
 from ..linear.reach import held_at_rest
 from .shooting import end_conditions, maneuver_size
 
-__all__ = ["Certificate", "certify", "resolved_arc"]
+__all__ = ["Certificate", "certify", "intermediate_designs", "resolved_arc"]
 
 # Tolerances, each relative to the scale of the quantity it bounds.
 #: Co-state BVP residual ``‖R λ0 - r‖ / (‖R‖‖λ0‖ + 1)``: the equations are solved by an SVD, so
@@ -274,7 +277,8 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
     unique = not singular
     scope = ("global" if unique else "global-time") if nested else "local"
     faster = None
-    if not reasons and nested and problem.inputs == 1 and problem.target is None:
+    if (not reasons and nested and problem.inputs == 1 and problem.target is None
+            and _REFUTE_WEAK_ARCS.get()):
         faster = _refute_weak_arcs(problem, levels, switch_times, final_time, groups, tol,
                                    reasons)
     passed = not reasons
@@ -321,6 +325,27 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
         multipliers=costates.multipliers,
         faster=faster,
     )
+
+
+#: False while a continuation makes designs it only steps through (:func:`intermediate_designs`)
+_REFUTE_WEAK_ARCS: ContextVar[bool] = ContextVar("refute_weak_arcs", default=True)
+
+
+@contextmanager
+def intermediate_designs() -> Iterator[None]:
+    """Certificates made inside skip the weak-arc trial (:func:`_refute_weak_arcs`).
+
+    For a continuation's intermediate designs (the hub's rigid + 1 … N − 1 modes on the way
+    to N), which are never reported: they only lead to the next design, and the design the
+    solve returns is certified afterwards with the trial.  For the hub the trials always
+    failed (the structures without a weak interior arc are overdetermined) and were 60 of the
+    220 ms of ``solve`` with 10 modes.
+    """
+    token = _REFUTE_WEAK_ARCS.set(False)
+    try:
+        yield
+    finally:
+        _REFUTE_WEAK_ARCS.reset(token)
 
 
 def _weak_arcs(groups, input_norm: float) -> tuple[float, int]:

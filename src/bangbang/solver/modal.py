@@ -32,6 +32,7 @@ from ..starts.base import SolveFunction, Start, StartInfo
 from ..starts.heuristic import newton_length
 from ..starts.lp import banded_edges, lp_dual_structure
 from .attempt import attempt
+from .certificate import intermediate_designs
 from .result import Solution
 
 __all__ = ["cancelling_pulses", "modal_starts", "next_mode_design"]
@@ -297,14 +298,17 @@ def modal_starts(problem: TimeOptimalProblem, settings: Settings,
     options = settings.to_dict()
 
     def continue_over_modes():
-        control = solve(_truncated(problem, form, 0), **options)
         last = len(form[0]) - 1
-        for modes in range(1, last + 1):
-            if not control.success:
-                raise SolveError(f"the mode-by-mode continuation stopped at {modes - 1} "
-                                 f"modes: {control.message}")
-            control = next_mode_design(_truncated(problem, form, modes), control.control,
-                                       options, solve, local_first=True)
+        # every design here is intermediate: the last, in modal coordinates, is the guess
+        # that the solve shoots and certifies (in full) in the problem's own coordinates
+        with intermediate_designs():
+            control = solve(_truncated(problem, form, 0), **options)
+            for modes in range(1, last + 1):
+                if not control.success:
+                    raise SolveError(f"the mode-by-mode continuation stopped at {modes - 1} "
+                                     f"modes: {control.message}")
+                control = next_mode_design(_truncated(problem, form, modes), control.control,
+                                           options, solve, local_first=True)
         if not control.success:
             raise SolveError(f"the mode-by-mode continuation stopped at {last} modes: "
                              f"{control.message}")

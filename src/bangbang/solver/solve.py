@@ -273,6 +273,14 @@ def _try_start(problem: Problem, start: Start, settings: Settings, requested: st
         tried.append(f"{start.label}: {exc}")
         declined.append(exc)
         return None
+    if isinstance(candidate, Solution):
+        if candidate.success and candidate.problem is problem:  # solved by the start itself
+            tried.append(start.label)
+            candidate.init = StartInfo(start.label, requested, len(tried),
+                                       {**candidate.init.details, **details})
+            candidate.solve_time = time.perf_counter() - started
+            return candidate
+        candidate = candidate.control
     shooting, certificate = attempt(problem, candidate, settings, start.max_iter,
                                     defer_short=True)
     shooting, certificate, reduced = _reduce(problem, shooting, certificate, settings,

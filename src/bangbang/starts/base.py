@@ -39,12 +39,15 @@ class Start:
         The ``init.method`` the solution reports when this start wins.
     make : callable
         ``make() -> (BangBang, details)``; may raise :class:`NoCandidate` or ``SolveError``.
+        A start that solved the problem itself (the hub's continuation, whose last step is
+        the problem) may return its certified ``Solution`` in place of the ``BangBang``: it is
+        the answer, not shot and certified again.
     max_iter : int or None
         Newton budget of this start (None: the solve's own).
     """
 
     label: str
-    make: Callable[[], tuple[BangBang, dict]]
+    make: Callable[[], tuple[Any, dict]]
     max_iter: int | None = None
 
     @classmethod
