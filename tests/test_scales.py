@@ -42,6 +42,28 @@ def test_a_target_on_the_switching_curve_is_certified_in_any_units(scale):
     assert len(sol.switch_times) == 0 and sol.final_time == pytest.approx(duration, rel=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1.0, 1e-10])
+def test_huge_units_change_neither_the_lp_start_nor_the_certificate(scale):
+    """Fuzz seed 273 (controls ~1e10, both bounds negative, a moving start): the LP start's
+    coefficients were ~1e-10 per unit of u, below what HiGHS keeps, so it reached nothing; and
+    the certificate's LP for the 1-dimensional co-state family saw λp's φ at 1e-10 of the
+    directions', inside HiGHS's absolute tolerances.  In units 1e10 smaller both worked."""
+    from bangbang.starts.lp import lp_guess
+
+    A = [[-4.026139098460774, -0.48439262683053563], [-0.6184724778890947, -2.2466543349324235]]
+    B = [-1.1090588240073829, 1.8148251793887165]
+    x0 = np.array([-9425061541.488163, 14764175523.309425]) * scale
+    xf = np.array([9505220057.818516, -18961350912.539227]) * scale
+    problem = bangbang.TimeOptimalProblem(A, B, x0, xf, umax=-18051333120.873463 * scale,
+                                          umin=-36033387539.211815 * scale)
+    guess, _ = lp_guess(problem)
+    assert len(guess.switch_times) == 0 and guess.final_time == pytest.approx(0.61075, rel=1e-4)
+    sol = bangbang.solve(problem)
+    assert sol.success and len(sol.switch_times) == 0, sol.message
+    # one arc at umin: the same time in any units, to the shooting's accuracy
+    assert sol.final_time == pytest.approx(0.6107638157633116, rel=1e-12)
+
+
 @pytest.mark.parametrize("init", ["auto", "continuation"])
 def test_a_start_on_the_switching_curve_needs_no_switch(init):
     # from (2, −2), u = +1 for exactly 2 s reaches the origin: no switch

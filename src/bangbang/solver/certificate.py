@@ -783,14 +783,16 @@ def _best_multiplier(context, particular, null, levels, problem: Problem):
         outer_columns.append(np.concatenate(outer) if outer else np.zeros(0))
     base, directions = columns[0], np.column_stack(columns[1:])
     outer_base, outer_directions = outer_columns[0], np.column_stack(outer_columns[1:])
-    scale = max(float(np.max(np.abs(base))), float(np.max(np.abs(directions))), 1e-300)
     k = null.shape[1]
-    # each direction in the unit of the particular member's φ: λp is ~1/(|b| umax) and the
-    # null vectors are unit vectors, so in a problem of tiny units (umax ~ 1e-13) their φ are
-    # 1e-13 of λp's, below HiGHS's smallest coefficient (1e-9), and the LP could not move
-    # along them (fuzz seed 126: a double integrator to its switching curve, certified at
-    # unit scale and refused at 1e-13)
+    # everything in the unit of the particular member's φ, and each direction scaled to it:
+    # λp is ~1/(|b| umax) while the null vectors are unit vectors, so with umax ~ 1e-13 their
+    # φ are 1e-13 of λp's, below HiGHS's smallest coefficient (1e-9), and with umax ~ 1e10 λp's
+    # own φ is 1e-10 of theirs, inside HiGHS's absolute tolerances: either way the LP could not
+    # tell a member with the right signs (fuzz seeds 126 and 273, certified at unit scale)
     reach = np.max(np.abs(np.vstack([directions, outer_directions])), axis=0)
+    scale = float(np.max(np.abs(base)))
+    if not scale > 1e-300:  # λp's φ vanishes (a member orthogonal to b): the directions' unit
+        scale = max(float(np.max(reach)), 1e-300)
     unit = np.where(reach > 0, scale / np.where(reach > 0, reach, 1.0), 1.0)
     # maximise m subject to base + D c >= m on the central parts and >= 0 on the rest
     # (scaled), |c| bounded by a thousand times λp's own φ

@@ -614,10 +614,21 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
                     G.shape[1] // problem.inputs)
     scale = np.max(np.abs(G) * width, axis=1)
     scale[scale == 0] = 1.0
-    Gs, ts = G / scale[:, None], target / scale
+    # and each cell's value in units of its bound when that is far from 1: HiGHS drops
+    # coefficients below 1e-9 and has absolute tolerances, so with |u| ~ 1e10 (the fuzz's
+    # huge scale, seed 273) the scaled rows were ~1e-10 per unit of u and the LP reached
+    # nothing at any horizon.  The unit is a power of 2 (exact), and 1 for bounds within
+    # 1e-3 … 1e3, where the tolerances are no concern: a degenerate LP's path depends on its
+    # data's last bits, and a rescaled seed 215 took 158 LPs to a worse bracket instead of 90
     cells = G.shape[1]
-    bounds = list(zip(np.tile(np.atleast_1d(problem.umin), cells // problem.inputs),
-                      np.tile(np.atleast_1d(problem.umax), cells // problem.inputs),
+    size = np.max(np.abs(np.stack([np.atleast_1d(problem.umin), np.atleast_1d(problem.umax)])),
+                  axis=0)
+    unit = np.where((size > 1e-3) & (size < 1e3), 1.0,
+                    2.0 ** np.round(np.log2(np.where(size > 0, size, 1.0))))
+    unit = np.tile(unit, cells // problem.inputs)
+    Gs, ts = G * unit / scale[:, None], target / scale
+    bounds = list(zip(np.tile(np.atleast_1d(problem.umin), cells // problem.inputs) / unit,
+                      np.tile(np.atleast_1d(problem.umax), cells // problem.inputs) / unit,
                       strict=True))
     A_ub = np.block([[Gs, -np.ones((n, 1))], [-Gs, -np.ones((n, 1))]])
     cost = np.zeros(cells + 1)
@@ -631,4 +642,4 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
     eta = (marginals[:n] - marginals[n:]) / scale
     if problem.target is not None:
         eta = problem.target.matrix.T @ eta  # the separating direction in the state space
-    return float(result.x[-1]), eta, result.x[:-1].reshape(-1, problem.inputs)
+    return float(result.x[-1]), eta, (result.x[:-1] * unit).reshape(-1, problem.inputs)
