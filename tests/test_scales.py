@@ -229,3 +229,39 @@ def test_growth_beyond_double_precision_is_named_in_the_failure():
     assert transition_growth(benchmark, 4.2) < 1e3
     failed = bangbang.solve(benchmark, bangbang.BangBang([1.0, -1.0], [2.0], 4.2), max_iter=1)
     assert not failed.success and "correct digits" not in failed.message
+
+
+def test_arc_maps_do_not_depend_on_the_size_of_the_control():
+    """``expm`` squares by the whole augmented matrix's norm: with ``B u ~ 1e9`` it returned
+    ``e^{AΔt}`` with errors ~1e-9.  The drive column is exponentiated at unit size now."""
+    from bangbang.linear.dynamics import LinearDynamics
+
+    A = np.array([[-4.0, -0.5, 0.1], [-0.6, -2.2, 0.3], [0.2, 0.0, -1.0]])
+    dynamics = LinearDynamics(A, [-1.1, 1.8, 0.4])
+    durations = np.array([0.3, 1.7, 5.0])
+    unit = dynamics.arc_maps(np.ones(3), durations)
+    for size in (1e-12, 1e9):
+        maps = dynamics.arc_maps(np.full(3, size), durations)
+        np.testing.assert_allclose(maps[:, :3, :3], dynamics.transitions(durations),
+                                   rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(maps[:, :3, 3], size * unit[:, :3, 3], rtol=1e-13)
+
+
+def test_huge_units_find_the_same_optimum_as_unit_ones():
+    """Fuzz seed 253 (three overdamped modes, both bounds positive, a moving start) in units
+    of 1e12 and 1: the heuristic ranked a guess with a singular Jacobian first in the large
+    units (its first Newton step is rounding noise), and the arcs' e^{AΔt} had errors ~1e-9;
+    the solve ended uncertified at tf = 2.34 against the certified 2.129 in unit units."""
+    A = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -6.877686034065032, -6.877686034065032]]
+    x0 = np.array([-900266044.6936477, 1162512856.4072711, 985714584.2241825])
+    xf = np.array([1094133660.4527373, 611960462.879011, -171008771.66305393])
+    times = []
+    for factor in (1.0, 1e-12):
+        problem = bangbang.TimeOptimalProblem(A, [0.0, 0.0, 1.0], x0 * factor, xf * factor,
+                                              umax=4555443773.989523 * factor,
+                                              umin=3058453834.8237476 * factor)
+        sol = bangbang.solve(problem)
+        assert sol.success, sol.message
+        times.append(sol.final_time)
+    assert times[0] == pytest.approx(times[1], rel=1e-12)
+    assert times[0] == pytest.approx(2.12908634, rel=1e-8)

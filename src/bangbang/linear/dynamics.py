@@ -133,7 +133,19 @@ class LinearDynamics:
         ndarray, shape (k, n + 1, n + 1)
             ``E_k = expm([[A, B u_k], [0, 0]] Δt_k)``: ``[x_end; 1] = E_k [x_start; 1]``.
         """
-        return expm(self._augmented(levels, durations))
+        # E_k is linear in its last column, so that column is exponentiated at unit size and
+        # scaled after: expm squares by the whole matrix's norm, and with |B u| ~ 1e9 (the
+        # fuzz's huge units) e^{A Δt} came out with errors ~1e-9 where 1e-16 was due, which
+        # made singular Jacobians look regular (seed 253's heuristic then led far astray)
+        M = self._augmented(levels, durations)
+        n = self.n
+        drive = np.linalg.norm(M[:, :n, n], axis=1) / np.maximum(
+            np.asarray(durations, dtype=float).reshape(-1), 1e-300)
+        drive = np.where(drive > 0, drive, 1.0)
+        M[:, :n, n] /= drive[:, None]
+        E = expm(M)
+        E[:, :n, n] *= drive[:, None]
+        return E
 
     def transitions(self, times) -> np.ndarray:
         """``e^{A t}`` for each ``t`` (shape ``(len(times), n, n)``)."""
