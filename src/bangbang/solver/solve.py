@@ -297,6 +297,12 @@ def _try_start(problem: Problem, start: Start, settings: Settings, requested: st
         if repaired is not None:
             shooting, certificate, rounds = repaired
             details = {**details, "repaired": rounds}
+    if (certificate is not None and not certificate.passed and shooting.converged
+            and problem.inputs == 1):
+        pruned = _prune(problem, shooting, settings, start.max_iter)
+        if pruned is not None:
+            shooting, certificate, arc = pruned
+            details = {**details, "pruned_arc": arc}
     if certificate is not None and certificate.faster is not None:
         # the certificate found a faster control without an arc too weak to trust
         faster = certificate.faster
@@ -330,6 +336,43 @@ def _reduce(problem: Problem, shooting: ShootingResult, certificate: Certificate
         certificate = certify(problem, shooting.levels, shooting.switch_times,
                               shooting.final_time, tol=settings.tol)
     return shooting, certificate, dropped
+
+
+#: The shortest arcs of a converged, refused extremal that :func:`_prune` tries to remove.
+_PRUNE_TRIES = 3
+
+
+def _prune(problem: Problem, shooting: ShootingResult, settings: Settings,
+           max_iter: int | None):
+    """A converged extremal the certificate refused, shot again without one of its shortest
+    arcs (a first or last arc with its switch, an interior one merged with its neighbours);
+    the first that is certified: ``(shooting, certificate, arc)`` (1-based), else None.
+
+    A target on a switching surface is reached by fewer switches than generic, and a start
+    for the generic count converges to an extremal with a few short arcs whose φ only
+    touches zero (fuzz seed 125: three leading arcs of 0.1–0.5 ms, refused as "not a simple
+    zero"; without its second arc, merged, the no-switch optimum is certified at once).
+    Arcs below the time resolution are the structure reduction's; these are longer.
+    """
+    control = BangBang.from_valid(shooting.levels, shooting.switch_times, shooting.final_time)
+    last = len(control.levels) - 1
+    if last < 1:
+        return None
+    levels, times = list(control.levels), list(control.switch_times)
+    for arc in np.argsort(control.durations, kind="stable")[:_PRUNE_TRIES]:
+        arc = int(arc)
+        if arc == 0:
+            candidate = BangBang(levels[1:], times[1:], control.final_time)
+        elif arc == last:
+            candidate = BangBang(levels[:-1], times[:-1], control.final_time)
+        else:
+            candidate = BangBang(levels[:arc] + levels[arc + 2:],
+                                 times[:arc - 1] + times[arc + 1:], control.final_time)
+        trial, verdict = attempt(problem, candidate, settings, max_iter, defer_short=True)
+        trial, verdict, _ = _reduce(problem, trial, verdict, settings, max_iter)
+        if verdict is not None and verdict.passed:
+            return trial, verdict, arc + 1
+    return None
 
 
 #: A first Newton step longer than this many final times: the evenly spaced guess is far
