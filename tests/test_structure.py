@@ -1,5 +1,8 @@
 """No guesses needed: degenerate structures, repair, continuation, random chains."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -275,3 +278,20 @@ def test_an_unstable_system_whose_jacobian_looks_singular_is_shot_in_modes():
         x = solve_ivp(lambda t, y, u=level: A @ y + b * u, (a, c), x, method="DOP853",
                       rtol=1e-12, atol=1e-3).y[:, -1]
     np.testing.assert_allclose(x, xf, rtol=1e-7, atol=1e-7 * np.linalg.norm(xf))
+
+
+
+def test_a_refused_extremal_with_short_arcs_is_pruned_to_the_optimum():
+    """Fuzz seed 125 (seven states, tiny units, a target on a switching surface: one arc of
+    umin reaches it in the constructing control's 0.4491277789547305 s).  The generic starts
+    converge to an extremal with three leading arcs of 0.1–0.5 ms whose φ only touches zero
+    (refused: "not a simple zero"); without one of them the no-switch optimum is certified.
+    The constructing control bounds tf from above independently."""
+    data = json.loads((Path(__file__).parent / "data" / "fuzz_seed_125.json").read_text())
+    problem = bangbang.TimeOptimalProblem(data["A"], data["B"], data["x0"], data["xf"],
+                                          umax=data["umax"], umin=data["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success and sol.certificate.scope == "global", sol.message
+    assert "pruned_arc" in sol.init and len(sol.switch_times) == 0
+    assert sol.levels[0] == data["umin"]
+    assert sol.final_time == pytest.approx(data["construct_time"], rel=1e-12)
