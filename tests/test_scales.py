@@ -1,6 +1,9 @@
 """Convergence and certificates that scale: the same problem in other units, tiny maneuvers,
 and structures whose arcs vanish (the Trust issue's reproducers)."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -265,3 +268,24 @@ def test_huge_units_find_the_same_optimum_as_unit_ones():
         times.append(sol.final_time)
     assert times[0] == pytest.approx(times[1], rel=1e-12)
     assert times[0] == pytest.approx(2.12908634, rel=1e-8)
+
+
+@pytest.mark.parametrize("factor", [1.0, 1e12])
+def test_the_combined_bvp_and_its_starts_in_tiny_units(factor):
+    """Fuzz seed 198: a rigid body and three modes (7 states) in units of 1e-12, whose
+    optimum has 7 switches (more than n - 1: the combined state and co-state BVP).  Three
+    things were not scale invariant: the heuristic's rigid move (an absolute 1e-12 threshold
+    called it none), the Newton singularity test (raw rcond 6.6e-24 from the BVP's mixed
+    units), and the BVP's residual (its norm was all φ).  Certified in both units now."""
+    from bangbang.starts.heuristic import heuristic_guesses
+
+    data = json.loads((Path(__file__).parent / "data" / "fuzz_seed_198.json").read_text())
+    problem = bangbang.TimeOptimalProblem(
+        data["A"], data["B"], np.array(data["x0"]) * factor, np.array(data["xf"]) * factor,
+        umax=data["umax"] * factor, umin=data["umin"] * factor)
+    first = heuristic_guesses(problem)[0]
+    assert first.final_time == pytest.approx(1.17269, rel=1e-5)  # the rigid-body time based
+    sol = bangbang.solve(problem)
+    assert sol.success and sol.certificate.scope == "global", sol.message
+    assert len(sol.switch_times) == 7
+    assert sol.final_time == pytest.approx(6.270931872256518, rel=1e-10)

@@ -61,21 +61,46 @@ def newton_step(J: np.ndarray, F: np.ndarray):
     than an SVD on the hot path); others the minimum-norm least-squares step of an SVD.
     """
     if J.shape[0] == J.shape[1]:
-        from scipy.linalg import lapack
-
-        lu, pivots, info = lapack.dgetrf(J)
-        if info > 0:
-            return None, 0.0
-        rcond, _ = lapack.dgecon(lu, float(np.abs(J).sum(axis=0).max()), norm="1")
-        if not rcond > _SINGULAR_RCOND:
-            return None, float(rcond)
-        solution, _ = lapack.dgetrs(lu, pivots, -F)
-        return solution, float(rcond)
+        delta, rcond = _lu_step(J, F)
+        if delta is None and np.all(np.isfinite(J)):
+            # the same system with rows and columns equilibrated (by powers of 2, exactly):
+            # the step is unchanged, and its accuracy is governed by this condition.  The
+            # combined BVP mixes rows and unknowns of the states and of the co-states, whose
+            # units differ by 1/(|b| umax)²: in units of 1e-12 a regular Jacobian had a raw
+            # rcond of 6.6e-24 (fuzz seed 198, certified in unit units)
+            rows = _power_of_two(np.max(np.abs(J), axis=1))
+            columns = _power_of_two(np.max(np.abs(J * rows[:, None]), axis=0))
+            scaled, rcond = _lu_step(J * rows[:, None] * columns, F * rows)
+            if scaled is not None:
+                return scaled * columns, rcond
+        return delta, rcond
     U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
     rcond = float(sigma[-1] / sigma[0]) if sigma[0] > 0 else 0.0
     if not rcond > _SINGULAR_RCOND:
         return None, rcond
     return -(Vt.T @ ((U.T @ F) / sigma)), rcond
+
+
+def _lu_step(J: np.ndarray, F: np.ndarray):
+    """The square case of :func:`newton_step`: LU and LAPACK's 1-norm condition estimate."""
+    from scipy.linalg import lapack
+
+    lu, pivots, info = lapack.dgetrf(J)
+    if info > 0:
+        return None, 0.0
+    rcond, _ = lapack.dgecon(lu, float(np.abs(J).sum(axis=0).max()), norm="1")
+    if not rcond > _SINGULAR_RCOND:
+        return None, float(rcond)
+    solution, _ = lapack.dgetrs(lu, pivots, -F)
+    return solution, float(rcond)
+
+
+def _power_of_two(norms: np.ndarray) -> np.ndarray:
+    """``2^-round(log2 v)`` for each positive ``v`` (1 for zero): an exact rescaling."""
+    with np.errstate(divide="ignore"):
+        exponents = np.where(norms > 0, -np.round(np.log2(np.where(norms > 0, norms, 1.0))),
+                             0.0)
+    return np.ldexp(1.0, exponents.astype(int))
 
 
 def _conditioned_step(J: np.ndarray, F: np.ndarray,

@@ -238,7 +238,9 @@ def shoot_extremal(
     Returns
     -------
     ShootingResult
-        With ``costate0`` set; ``residual_norm`` is the norm of all equations.
+        With ``costate0`` set; ``residual_norm`` is the norm of all equations, each block
+        relative (the end conditions over the maneuver's size, ``φ(t_i)`` times the control's
+        range).
     """
     if not problem.is_linear:
         return _nonlinear_extremal(problem, levels, switch_times, final_time, costate0,
@@ -247,6 +249,12 @@ def shoot_extremal(
     A, B = dyn.A, dyn.B
     levels, z = _extremal_unknowns(problem, levels, switch_times, final_time, costate0)
     switches, n = len(levels) - 1, problem.n
+    # every block relative, as in the nonlinear BVP: the end conditions by the maneuver's
+    # size, φ(t_i) by the control's range (φ·Δu is in H's unit).  Raw, the blocks' units
+    # differ by 1/(|b| umax)² and in units of 1e-12 the norm was all φ and no state (fuzz seed
+    # 198: no convergence in 100 iterations, certified in unit units)
+    size = maneuver_size(problem)
+    width = float(np.max(levels) - np.min(levels)) or 1.0
 
     def residual(trial, want_jacobian):
         edges = np.concatenate([[0.0], trial[: switches + 1]])
@@ -255,18 +263,19 @@ def shoot_extremal(
         psi = dyn.costate_transition(edges[1:])  # at every switch and at tf
         lam = psi @ lam0
         f_final = A @ x_final + B * levels[-1]
-        G = np.concatenate([x_final - problem.xf, lam[:-1] @ B, [1.0 + lam[-1] @ f_final]])
+        G = np.concatenate([(x_final - problem.xf) / size, (lam[:-1] @ B) * width,
+                            [1.0 + lam[-1] @ f_final]])
         J = np.zeros((n + switches + 1, switches + 1 + n))
-        J[:n, : switches + 1] = Jx
-        J[n : n + switches, :switches] = np.diag(-(lam[:-1] @ A) @ B)
-        J[n : n + switches, switches + 1 :] = B @ psi[:-1]
+        J[:n, : switches + 1] = Jx / size
+        J[n : n + switches, :switches] = np.diag(-(lam[:-1] @ A) @ B) * width
+        J[n : n + switches, switches + 1 :] = (B @ psi[:-1]) * width
         J[-1, :switches] = (lam[-1] @ A) @ Jx[:, :switches]
         J[-1, switches + 1 :] = f_final @ psi[-1]
         return G, J, 1
 
     outcome = damped_newton(residual, None, z, switches + 1, step=step, tol=tol,
-                             max_iter=max_iter, what="‖(x(tf) - xf, φ(t_i), H)‖",
-                             levels=levels)
+                             max_iter=max_iter,
+                             what="‖(x(tf) - xf, φ(t_i) Δu, H)‖ (relative)", levels=levels)
     return _extremal_result(outcome, levels, "exact")
 
 

@@ -71,7 +71,9 @@ def rigid_body_time(problem: TimeOptimalProblem):
         if abs(gain) < 1e-8 * np.linalg.norm(A @ B) or abs(w @ B) > 1e-8 * np.linalg.norm(B):
             continue
         distance = float(w @ (problem.xf - problem.x0))
-        if abs(distance) < 1e-12:
+        # relative: in units of 1e-12 (fuzz seed 198) every rigid move looked like none
+        if not abs(distance) > 1e-12 * max(float(np.linalg.norm(problem.x0)),
+                                           float(np.linalg.norm(problem.xf))):
             continue
         sign = 1.0 if distance * gain > 0 else -1.0
         push = abs(gain) * (problem.umax if sign > 0 else -problem.umin)
