@@ -50,6 +50,12 @@ def test_an_overdamped_chain_is_certified_with_co_states_anchored_at_tf():
     sol = bangbang.solve(problem)
     assert sol.success and sol.certificate.scope == "global", sol.message
     assert sol.certificate.max_abs_hamiltonian < 1e-12
+    # growth 2.9e7 forward, ~1 backward: the certificate judges at tf first, whatever the
+    # last bits of the switch times (forward used to pass or fail by them)
+    from bangbang.linear.pontryagin import BackwardLinearPontryagin
+
+    view = problem.dynamics.pontryagin(problem.x0, sol.levels, sol.control.edges)
+    assert isinstance(view, BackwardLinearPontryagin)
     B = np.array([[0.0], [0.0], [0.0], [0.0], [1.0]])
     cells = 200
     grid_tf = grid_minimum_time(np.array(A), B, np.zeros(5), [problem.umin], [problem.umax],

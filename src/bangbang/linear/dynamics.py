@@ -92,12 +92,13 @@ class LinearDynamics:
 
         Anchored at ``tf`` (:class:`BackwardLinearPontryagin`) when ``e^{-Aᵀ tf}`` is large
         (strongly damped modes grow that fast backward in the co-state equation's forward
-        direction): above :data:`BACKWARD_GROWTH` the forward rows lose their digits.
+        direction): above :data:`BACKWARD_GROWTH` the forward rows lose their digits, and
+        from :data:`ALTERNATE_GROWTH` the anchor whose map grows less is taken.
         """
         levels = np.asarray(levels, dtype=float)
         transitions = self.costate_transition(edges)  # Ψ at 0, each switch, tf: kept
         growth = float(np.linalg.norm(transitions[-1], 1))
-        if not growth <= BACKWARD_GROWTH:
+        if self._anchors_at_tf(growth, edges[-1]):
             return BackwardLinearPontryagin(self, x0, levels, edges, transitions)
         return LinearPontryagin(self, x0, levels, edges, transitions)
 
@@ -108,9 +109,19 @@ class LinearDynamics:
         growth = float(np.linalg.norm(self.costate_transition([edges[-1]])[0], 1))
         if growth <= ALTERNATE_GROWTH:
             return None
-        if not growth <= BACKWARD_GROWTH:
+        if self._anchors_at_tf(growth, edges[-1]):
             return LinearPontryagin(self, x0, levels, edges)
         return BackwardLinearPontryagin(self, x0, levels, edges)
+
+    def _anchors_at_tf(self, growth: float, final_time: float) -> bool:
+        """Whether :meth:`pontryagin` anchors at ``tf``, given ``growth = ‖e^{-Aᵀ tf}‖₁``:
+        beyond :data:`BACKWARD_GROWTH`, and from :data:`ALTERNATE_GROWTH` when the backward
+        map grows less (which anchor passed used to depend on the last bits of the switch
+        times: fuzz seed 87, 2.9e7 forward and 1 backward, max |H| 7e-8 forward, 5e-15 at
+        tf)."""
+        return not growth <= BACKWARD_GROWTH or (
+            growth > ALTERNATE_GROWTH
+            and float(np.linalg.norm(self.transitions([final_time])[0], 1)) < growth)
 
     def _augmented(self, levels: np.ndarray, durations: np.ndarray) -> np.ndarray:
         n = self.n
