@@ -289,3 +289,21 @@ def test_the_combined_bvp_and_its_starts_in_tiny_units(factor):
     assert sol.success and sol.certificate.scope == "global", sol.message
     assert len(sol.switch_times) == 7
     assert sol.final_time == pytest.approx(6.270931872256518, rel=1e-10)
+
+
+@pytest.mark.parametrize("factor", [1.0, 1e-9])
+def test_a_long_rigid_arc_converges_to_its_rounding_floor(factor):
+    """A rigid body in rotated coordinates moved 52 in 197 s (the fuzz generator's unit-scale
+    seed 36 with n <= 4): along the long arc the maps' offsets reach 4500 and the states 790,
+    so x(tf) is only good to ~1e-9 while tol·‖xf − x0‖ asks 5e-11.  Newton met that in unit
+    units by luck and stalled ("no decrease") in units of 1e-9; it now stops at the
+    trajectory's rounding floor, and the certificate judges the result."""
+    A = [[-0.5334880838056303, 0.4589411563715654], [-0.6201438498406956, 0.5334880838056303]]
+    B = [1.0207568529840465, -0.5733807862349295]
+    xf = np.array([-50.34117935730748, 11.971042281264548]) * factor
+    umax = 0.4919896053242157 * factor
+    sol = bangbang.solve(bangbang.TimeOptimalProblem(A, B, [0.0, 0.0], xf, umax=umax,
+                                                     umin=-umax))
+    assert sol.success and sol.certificate.scope == "global", sol.message
+    assert sol.final_time == pytest.approx(196.949768975, rel=1e-10)
+    assert sol.residual_norm <= 1e-9 * np.linalg.norm(xf)

@@ -126,7 +126,8 @@ def _conditioned_step(J: np.ndarray, F: np.ndarray,
 def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_iter,
                    what: str, levels,
                    rows: Callable[[], np.ndarray | None] | np.ndarray | None = None,
-                   floor: float = 0.0):
+                   floor: float = 0.0,
+                   floor_of: Callable[[np.ndarray], float] | None = None):
     """Damped Newton with the safeguards of :func:`shoot`.
 
     ``z[:edges]`` are ``(t_1, …, t_N, tf)`` and must stay ordered in ``(0, tf)``; any further
@@ -136,6 +137,9 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
     singular-looking ``J`` is tried again (:func:`_conditioned_step`); a callable is called
     only then.  ``floor`` is the residual's rounding level: a converged iterate at or below
     it is not polished (nothing is left to gain, and each chord step costs an evaluation).
+    ``floor_of(z)`` (optional) is the rounding level of the residual along the trajectory of
+    ``z``: an iterate within a factor 1e6 of ``tol`` and at or below it has converged as far
+    as double precision resolves, even when ``tol`` is below it.
     """
     try:
         F, J, evaluations = residual(z, True)
@@ -151,6 +155,12 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
 
     for iteration in range(int(max_iter) + 1):
         check_budget("the Newton iterations")
+        if norm > tol and floor_of is not None and norm <= 1e6 * tol and norm <= floor_of(z):
+            return NewtonOutcome(
+                z, ShootingStatus.CONVERGED,
+                f"converged to the rounding floor: {what} = {norm:.1e} (the tolerance, {tol:.0e}, "
+                "is below what double precision resolves along this trajectory)",
+                iteration, norm, history, evaluations)
         if norm <= tol:
             # polish: up to two chord steps with the last Jacobian, kept only if they help,
             # take the residual from `tol` down to the rounding floor at almost no cost

@@ -91,6 +91,26 @@ def _rounding_floor(problem: Problem, maneuver: float) -> float:
     return _FLOOR_UNITS * float(np.finfo(float).eps) * size
 
 
+def _trajectory_floor(problem: Problem, levels):
+    """``z ↦`` the rounding level of ``x(tf)`` composed from the arcs of ``z`` (linear
+    dynamics): :data:`_FLOOR_UNITS` · eps · ``Σ_k (‖Φ_k‖ ‖x_k‖ + ‖g_k‖)`` over the arc maps
+    ``x_{k+1} = Φ_k x_k + g_k``.  Long arcs of a rigid body have terms far above the maneuver
+    (fuzz seed 36 of the unit-scale sample: ‖g‖ = 4500 and ‖x‖ = 790 for a maneuver of 52 over
+    197 s, so x(tf) is good to ~1e-9 while tol asks 5e-11; Newton met it in unit units by luck
+    and stalled in others)."""
+    n = problem.n
+    eps = float(np.finfo(float).eps)
+
+    def floor_of(z):
+        durations = np.diff(np.concatenate([[0.0], z]))
+        nodes, maps = problem.dynamics.propagate(problem.x0, levels, durations)
+        terms = (np.abs(maps[:, :n, :n]).sum(axis=2).max(axis=1)
+                 * np.abs(nodes[:-1]).max(axis=1) + np.abs(maps[:, :n, n]).max(axis=1))
+        return _FLOOR_UNITS * eps * float(np.sum(terms))
+
+    return floor_of
+
+
 def _evaluate(problem: Problem, levels, z, method, fd_step, residual=None):
     """Residual at ``z`` and, for ``method`` "exact" or "fd", the Jacobian (else None)."""
     evaluations = 0
@@ -201,7 +221,10 @@ def shoot(
             if problem.is_linear and problem.target is None else None)
     outcome = damped_newton(residual, complete_jacobian, z, len(z), step=step, tol=tol * scale,
                              max_iter=max_iter, what="‖x(tf) - xf‖", levels=levels, rows=rows,
-                             floor=_rounding_floor(problem, scale))
+                             floor=_rounding_floor(problem, scale),
+                             floor_of=(_trajectory_floor(problem, levels)
+                                       if problem.is_linear and problem.target is None
+                                       else None))
     z = outcome.z
     return ShootingResult(
         converged=outcome.status == ShootingStatus.CONVERGED, status=outcome.status,
