@@ -7,6 +7,8 @@ median in-process time of solve + certificate, and the median end-to-end CLI tim
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import statistics
 import subprocess
@@ -19,6 +21,7 @@ from _timing import median_seconds
 import bangbang
 import bangbang.starts.heuristic
 from bangbang.analysis.direct import fsolve_shooting
+from bangbang.cli import main as cli_main
 
 
 def table2() -> None:
@@ -46,13 +49,21 @@ def targets() -> None:
     problem = bangbang.models.two_mass_spring()
     robust = bangbang.robustify(problem, "k")
     hard = bangbang.models.get("hard-spring").problem()
+    hub = bangbang.models.get("hub-appendages").problem(modes=10)
     guess = bangbang.starts.heuristic.heuristic_guesses(problem)[0]
+
+    def hub_cli():
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert cli_main(["solve", "hub-appendages", "--modes", "10"]) == 0
+
     cases = {  # name: (function, target in seconds, repeats per round)
         "benchmark solve + certificate": (lambda: bangbang.solve(problem), 0.5e-3, 40),
         "fsolve + expm, structure and guess given":
             (lambda: fsolve_shooting(problem, guess), None, 40),
         "robust to k, solve + certificate": (lambda: bangbang.solve(robust), 1.5e-3, 20),
         "hard spring, solve + certificate": (lambda: bangbang.solve(hard), 40e-3, 2),
+        "hub, 10 modes, solve + certificate": (lambda: bangbang.solve(hub), 0.15, 1),
+        "hub, 10 modes, CLI in-process": (hub_cli, 0.15, 1),
     }
     controller = ThreadpoolController()
     modes = {"default threads": None, "1 thread (caller)": 1}

@@ -254,3 +254,19 @@ def test_design_sequence_without_evaluation_gives_the_same_designs():
     assert all(d["evaluation"]["residual_energy"] >= 0 for d in full)
     for a, b in zip(full, bare, strict=True):
         assert np.array_equal(a["solution"].switch_times, b["solution"].switch_times)
+
+
+def test_modal_data_is_shared_by_instances_and_bounded():
+    """The CLI builds a fresh model per call: the modal data (5 ms for 10 modes) is cached per
+    parameter set for every instance, and only for the most recent sets."""
+    import importlib
+
+    hub_appendages = importlib.import_module("bangbang.models.hub_appendages")
+    first, second = bangbang.models.get("hub-appendages"), bangbang.models.get("hub-appendages")
+    assert first is not second
+    assert first.modal(first.values()) is second.modal(second.values())
+    for k in range(hub_appendages._MODAL_CACHE_SIZE + 5):
+        first.modal(first.values({"EI": 50.0 + k}), 2)
+    assert len(hub_appendages._MODAL_CACHE) == hub_appendages._MODAL_CACHE_SIZE
+    changed = first.modal(first.values({"EI": 123.0}), 2)["frequencies"]
+    assert changed[1] != second.modal(second.values(), 2)["frequencies"][1]

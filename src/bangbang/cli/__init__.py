@@ -43,11 +43,22 @@ def main(argv: list[str] | None = None) -> int:
         return _main(argv)
 
 
+def _parser(build):
+    """The argument parser, built once per process (3 ms of every in-process call)."""
+    global _PARSER
+    if _PARSER is None:
+        _PARSER = build()
+    return _PARSER
+
+
+_PARSER = None
+
+
 def _main(argv: list[str] | None) -> int:
     from .commands import COMMANDS, EXIT_BAD_INPUT, EXIT_FAILED
     from .parser import UsageError, build_parser
 
-    parser = build_parser()
+    parser = _parser(build_parser)
     try:
         args = parser.parse_args(argv)
         if args.command is None:

@@ -24,6 +24,7 @@ Frequency and Mode Shape* (clamped–free beam functions).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 from functools import cache
 
@@ -98,6 +99,11 @@ def mode_shape(z_L: float, s: np.ndarray, derivative: int = 0) -> np.ndarray:
     raise ValueError("derivative must be 0 or 2")
 
 
+#: Modal data of the most recent parameter sets (see :meth:`HubAppendagesModel.modal`).
+_MODAL_CACHE: OrderedDict = OrderedDict()
+_MODAL_CACHE_SIZE = 64
+
+
 class HubAppendagesModel:
     """The hub–appendage model: parameters, matrices, modal data and design problems."""
 
@@ -157,13 +163,21 @@ class HubAppendagesModel:
     def modal(self, values: Mapping[str, float], assumed_modes: int = 10) -> dict:
         """Frequencies ``ω_i`` (rad/s), participation ``β_i >= 0``, eigenvectors ``Φ``.
 
-        Cached per parameter set: the designs for N = 0 … 10 and their evaluations share it.
+        Cached per parameter set, for every instance (the key is the whole parameter set, so
+        an instance's own defaults cannot leak into another's): the designs for N = 0 … 10
+        and their evaluations share it, and so do the CLI's calls in one process (5 ms each
+        for 10 assumed modes).  The last :data:`_MODAL_CACHE_SIZE` sets are kept (a study
+        over EI sees a new set per point).
         """
-        key = (tuple(sorted(values.items())), int(assumed_modes))
-        cache = self.__dict__.setdefault("_modal_cache", {})
-        if key not in cache:
-            cache[key] = self._modal(values, assumed_modes)
-        return cache[key]
+        key = (type(self).__qualname__, tuple(sorted(values.items())), int(assumed_modes))
+        if key in _MODAL_CACHE:
+            _MODAL_CACHE.move_to_end(key)
+            return _MODAL_CACHE[key]
+        data = self._modal(values, assumed_modes)
+        _MODAL_CACHE[key] = data
+        while len(_MODAL_CACHE) > _MODAL_CACHE_SIZE:
+            _MODAL_CACHE.popitem(last=False)
+        return data
 
     def _modal(self, values: Mapping[str, float], assumed_modes: int) -> dict:
         from scipy.linalg import eigh
