@@ -7,8 +7,8 @@ Run: python benchmarks/fuzz.py --count 10000 --seed 0 [--jobs 2] [--out fuzz.jso
 Problem ``i`` of a campaign has the seed ``seed + i``; ``generate(seed)`` rebuilds it
 (``numpy.random.default_rng(seed)``).  Each problem is built with
 ``bangbang.TimeOptimalProblem`` (an ``InputError`` there is "rejected", not a failure),
-solved with ``bangbang.solve`` under a 30 s budget (longer is a "hang"), and checked with
-code that shares nothing with the solver:
+solved with ``bangbang.solve`` under its 30 s budget (not back 5 s after it: a "hang"), and
+checked with code that shares nothing with the solver:
 
 (a) re-simulation of ``x' = Ax + Bu`` under the returned control with ``solve_ivp``
     (DOP853, rtol 1e-11, arc by arc) — the target must be hit relative to ``‖xf - x0‖``;
@@ -52,7 +52,12 @@ from scipy.optimize import least_squares, linprog
 
 CLASSES = ("stable", "oscillatory", "oscillatory-rigid", "unstable", "overdamped",
            "near-uncontrollable", "dense")
-SOLVE_BUDGET = 30.0  # s; a solve that takes longer is a hang
+SOLVE_BUDGET = 30.0  # s: the solver's own default ``time_budget``, passed explicitly
+#: A hang is a solve that has not returned by itself this long after its budget: the solver
+#: reads its clock between steps (an LP, a Newton iteration) and stops a step early, but one
+#: step of an 8000-cell LP under the campaign's load can end past the budget (seed 247 ended at
+#: 30.0-30.6 s, with its message, against an alarm set at the budget itself).
+HANG_MARGIN = 5.0
 CHECK_BUDGET = 120.0  # s for the independent checks of one problem
 RESIM_TOL = 1e-6  # re-simulated miss relative to ‖xf - x0‖ (plus rounding of |x|)
 #: LP residual per row, relative to the row's control authority, below which the LP "reaches"
@@ -463,21 +468,22 @@ def _growth_table(records) -> str:
     from bangbang.linear.reach import RESOLVABLE_GROWTH
 
     reach = [r for r in records if r["outcome"] != "rejected" and r.get("reachable") is not False]
-    for r in reach:  # records saved before the growth was recorded: from the seed
-        if "growth" not in r:
+    for r in reach:  # records saved before the forward growth was recorded: from the seed
+        if "forward_growth" not in r:
             horizon = r.get("final_time") if r["outcome"] == "certified" else (
                 r.get("reach_horizon") or r.get("final_time"))
-            r["growth"] = _growth(np.array(generate(r["seed"])["A"]), horizon)
-    lines = ["\ncertified by growth max(‖e^(AT)‖, ‖e^(-AT)‖) over the horizon (problems not "
-             "shown unreachable):"]
+            r["forward_growth"] = _growth(np.array(generate(r["seed"])["A"]), horizon)
+    lines = ["\ncertified by the growth ‖e^(AT)‖ over the horizon (problems not shown "
+             "unreachable):"]
     for low, high in itertools.pairwise(GROWTH_BANDS):
-        sel = [r for r in reach if r.get("growth") is not None and low <= r["growth"] < high]
+        sel = [r for r in reach if r.get("forward_growth") is not None
+               and low <= r["forward_growth"] < high]
         good = sum(r["outcome"] == "certified" and not false_certificate(r) for r in sel)
         rate = f"{100 * good / len(sel):5.1f} %" if sel else "    -  "
         lines.append(f"  {low:8.0e} – {high:<8.0e} {len(sel):5d} problems, {good:5d} "
                      f"certified ({rate})")
-    resolvable = [r for r in reach if r.get("growth") is not None
-                  and r["growth"] < RESOLVABLE_GROWTH]
+    resolvable = [r for r in reach if r.get("forward_growth") is not None
+                  and r["forward_growth"] < RESOLVABLE_GROWTH]
     good = sum(r["outcome"] == "certified" and not false_certificate(r) for r in resolvable)
     if resolvable:
         lines.append(f"  resolvable (growth < {RESOLVABLE_GROWTH:.0e}): {good} of "
@@ -507,12 +513,13 @@ def run_one(seed: int, brute: bool = True, lp: bool = True, **restrict) -> dict:
     started = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        signal.setitimer(signal.ITIMER_REAL, SOLVE_BUDGET)
+        signal.setitimer(signal.ITIMER_REAL, SOLVE_BUDGET + HANG_MARGIN)
         try:
-            sol = bangbang.solve(problem)
+            sol = bangbang.solve(problem, time_budget=SOLVE_BUDGET)
         except _Timeout:
             sol = None
-            rec.update(outcome="hang", message=f"solve took over {SOLVE_BUDGET:g} s")
+            rec.update(outcome="hang", message=f"solve took over {SOLVE_BUDGET + HANG_MARGIN:g} "
+                       f"s (its budget: {SOLVE_BUDGET:g} s)")
         except Exception as exc:
             sol = None
             rec.update(outcome="exception", exc_type=type(exc).__name__, message=str(exc),
@@ -524,7 +531,7 @@ def run_one(seed: int, brute: bool = True, lp: bool = True, **restrict) -> dict:
     if sol is not None:
         rec.update(outcome="certified" if sol.success else "failed", status=int(sol.status),
                    message=sol.message, final_time=sol.final_time,
-                   switches=len(sol.switch_times))
+                   switches=len(sol.switch_times), stopped_by_budget=sol.stopped_by_budget)
         if sol.certificate is not None:
             rec["scope"] = sol.certificate.scope
     checks_started = time.perf_counter()
@@ -540,21 +547,22 @@ def run_one(seed: int, brute: bool = True, lp: bool = True, **restrict) -> dict:
     rec["check_time"] = time.perf_counter() - checks_started
     horizon = rec.get("final_time") if rec["outcome"] == "certified" else (
         rec.get("reach_horizon") or rec.get("final_time"))
-    rec["growth"] = _growth(A, horizon)
+    rec["forward_growth"] = _growth(A, horizon)
     return rec
 
 
 def _growth(A, horizon) -> float | None:
-    """``max(‖e^{AT}‖₁, ‖e^{−AT}‖₁)`` at the horizon (inf on overflow; None without one):
-    how many digits double precision leaves in x(tf) and the co-states."""
+    """``‖e^{AT}‖₁`` at the horizon (inf on overflow; None without one): how many digits
+    double precision leaves in x(tf), and in the co-states anchored at ``tf`` (strongly damped
+    modes grow backward, ``e^{−AT}``, but they decay in that anchoring: the certificate takes
+    it, so the backward growth is no limit)."""
     from scipy.linalg import expm
 
     if horizon is None or not np.isfinite(horizon) or horizon <= 0:
         return None
     with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        growth = max(float(np.abs(expm(A * horizon)).sum(axis=0).max()),
-                     float(np.abs(expm(-A * horizon)).sum(axis=0).max()))
+        growth = float(np.abs(expm(A * horizon)).sum(axis=0).max())
     return growth if np.isfinite(growth) else float("inf")
 
 
@@ -772,6 +780,12 @@ def summarise(records, wall, jobs):
                  "; ".join(f"{v}× {k}" for k, v in rejected.most_common()))
     rej_cls = Counter(r["cls"] for r in records if r["outcome"] == "rejected")
     lines.append("  by class: " + ", ".join(f"{k} {v}" for k, v in rej_cls.most_common()))
+    budgeted = [r for r in records if r.get("stopped_by_budget")]
+    slowest = max((r.get("solve_time", 0.0) for r in records if r["outcome"] != "hang"),
+                  default=0.0)
+    lines.append(f"\nstopped by their {SOLVE_BUDGET:g} s budget, with a message: "
+                 f"{len(budgeted)} (seeds {' '.join(str(r['seed']) for r in budgeted)}); the "
+                 f"longest solve that returned took {slowest:.2f} s")
     for title, pick in (("FALSE CERTIFICATES", false_certificate),
                         ("EXCEPTIONS", lambda r: r["outcome"] == "exception"),
                         ("HANGS", lambda r: r["outcome"] == "hang"),

@@ -74,25 +74,30 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
     return False
 
 
-#: Largest growth of the transition maps over the horizon at which the end conditions can
-#: still be met to the solver's tolerance: x(tf) is computed with a relative error of about
-#: ``eps · growth`` (the co-states likewise, backward), so from 1e12 on fewer than 4 digits
-#: are left.  In the fuzz's seeds 0-299, 1 of the 42 problems beyond it that were not shown
-#: unreachable was certified, against 96 of the 146 below it.
+#: Largest growth ``‖e^{AT}‖`` over the horizon at which the end conditions can still be met
+#: to the solver's tolerance: x(tf) is computed with a relative error of about
+#: ``eps · growth`` (the co-states anchored at ``tf`` likewise), so from 1e12 on fewer than 4
+#: digits are left.  In the fuzz's seeds 0-299, none of the 23 problems beyond it that were
+#: not shown unreachable was certified, against 105 of the 166 below it.
 RESOLVABLE_GROWTH = 1e12
 
 
 def transition_growth(problem: TimeOptimalProblem, horizon: float) -> float:
-    """``max(‖e^{A T}‖₁, ‖e^{−A T}‖₁)``: how much the states (forward) or the co-states
-    (backward) grow over the horizon ``T`` (inf when it overflows)."""
+    """``‖e^{A T}‖₁``: how much the states grow over the horizon ``T`` (inf when it
+    overflows).
+
+    The co-states anchored at ``tf``, ``λ(t) = e^{Aᵀ(tf − t)} λ(tf)``, grow by as much.
+    Strongly damped modes grow backward (``e^{−A T}``) but decay in that anchoring, which the
+    certificate takes when they are large: the backward growth limits no digit (the fuzz's
+    seed 5, seven stable modes with ``‖e^{−A T}‖ = 2e18``, was called unresolvable by it)."""
     with np.errstate(over="ignore", invalid="ignore"):
-        maps = problem.dynamics.transitions([horizon, -horizon])
+        maps = problem.dynamics.transitions([horizon])
         growth = float(np.max(np.abs(maps).sum(axis=1)))
     return growth if np.isfinite(growth) else float("inf")
 
 
 def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | None:
-    """Why a failed solve may not be the solver's fault: the dynamics grow by more than
+    """Why a failed solve may not be the solver's fault: the states grow by more than
     :data:`RESOLVABLE_GROWTH` over ``horizon``, so double precision cannot resolve the end
     conditions to the tolerance (None when they grow less)."""
     if not (np.isfinite(horizon) and horizon > 0):
@@ -101,8 +106,8 @@ def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | No
     if growth < RESOLVABLE_GROWTH:
         return None
     digits = max(0.0, 16.0 - np.log10(growth)) if np.isfinite(growth) else 0.0
-    return (f"over the horizon of {horizon:.4g} s the states or the co-states grow by "
-            f"{growth:.1e} (‖e^(A t)‖, forward or backward), so in double precision x(tf) and "
+    return (f"over the horizon of {horizon:.4g} s the states and the co-states grow by "
+            f"{growth:.1e} (‖e^(A t)‖), so in double precision x(tf) and "
             f"the switching function keep about {digits:.0f} correct digits, too few for the "
             "tolerance: rescale the model (remove modes far faster, slower or more unstable "
             "than the maneuver), or shorten the maneuver")
