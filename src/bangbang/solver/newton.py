@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..core.budget import check as check_budget
+from ..core.conditioning import SINGULAR_RCOND, equilibration
 from ..core.errors import IntegrationError
 
 __all__ = ["NewtonOutcome", "ShootingStatus", "damped_newton", "newton_step"]
@@ -16,10 +17,6 @@ __all__ = ["NewtonOutcome", "ShootingStatus", "damped_newton", "newton_step"]
 #: Each Newton step may shrink an arc by at most this fraction, so switch times stay ordered
 #: inside (0, tf) whatever the Newton direction (a fraction-to-the-boundary rule).
 _MAX_SHRINK = 0.9
-#: A reciprocal condition of the Jacobian (``σ_min/σ_max``, or LAPACK's 1-norm estimate for
-#: square systems) below this is numerically singular: at 1e-13 the Newton step carries no
-#: correct digit in double precision.
-_SINGULAR_RCOND = 1e-13
 #: An arc shorter than this fraction of tf has vanished: two switches are merging.
 _VANISHED_ARC = 1e-12
 #: Step halvings before a Newton direction counts as giving no decrease.
@@ -68,15 +65,14 @@ def newton_step(J: np.ndarray, F: np.ndarray):
             # combined BVP mixes rows and unknowns of the states and of the co-states, whose
             # units differ by 1/(|b| umax)²: in units of 1e-12 a regular Jacobian had a raw
             # rcond of 6.6e-24 (fuzz seed 198, certified in unit units)
-            rows = _power_of_two(np.max(np.abs(J), axis=1))
-            columns = _power_of_two(np.max(np.abs(J * rows[:, None]), axis=0))
+            rows, columns = equilibration(J)
             scaled, rcond = _lu_step(J * rows[:, None] * columns, F * rows)
             if scaled is not None:
                 return scaled * columns, rcond
         return delta, rcond
     U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
     rcond = float(sigma[-1] / sigma[0]) if sigma[0] > 0 else 0.0
-    if not rcond > _SINGULAR_RCOND:
+    if not rcond > SINGULAR_RCOND:
         return None, rcond
     return -(Vt.T @ ((U.T @ F) / sigma)), rcond
 
@@ -89,18 +85,10 @@ def _lu_step(J: np.ndarray, F: np.ndarray):
     if info > 0:
         return None, 0.0
     rcond, _ = lapack.dgecon(lu, float(np.abs(J).sum(axis=0).max()), norm="1")
-    if not rcond > _SINGULAR_RCOND:
+    if not rcond > SINGULAR_RCOND:
         return None, float(rcond)
     solution, _ = lapack.dgetrs(lu, pivots, -F)
     return solution, float(rcond)
-
-
-def _power_of_two(norms: np.ndarray) -> np.ndarray:
-    """``2^-round(log2 v)`` for each positive ``v`` (1 for zero): an exact rescaling."""
-    with np.errstate(divide="ignore"):
-        exponents = np.where(norms > 0, -np.round(np.log2(np.where(norms > 0, norms, 1.0))),
-                             0.0)
-    return np.ldexp(1.0, exponents.astype(int))
 
 
 def _conditioned_step(J: np.ndarray, F: np.ndarray,
@@ -138,9 +126,20 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
     only then.  ``floor`` is the residual's rounding level: a converged iterate at or below
     it is not polished (nothing is left to gain, and each chord step costs an evaluation).
     ``floor_of(z)`` (optional) is the rounding level of the residual along the trajectory of
-    ``z``: an iterate within a factor 1e6 of ``tol`` and at or below it has converged as far
-    as double precision resolves, even when ``tol`` is below it.
+    ``z``: where Newton stops making progress (no decrease, or the iteration limit) at or
+    below it, the iterate has converged as far as double precision resolves, even when
+    ``tol`` is below that.
     """
+
+    def at_floor(z, norm: float, iteration: int) -> NewtonOutcome | None:
+        if floor_of is None or not norm <= 1e6 * tol or not norm <= floor_of(z):
+            return None
+        return NewtonOutcome(
+            z, ShootingStatus.CONVERGED,
+            f"converged to the rounding floor: {what} = {norm:.1e} (the tolerance, {tol:.0e}, "
+            "is below what double precision resolves along this trajectory)",
+            iteration, norm, history, evaluations)
+
     try:
         F, J, evaluations = residual(z, True)
     except IntegrationError as exc:
@@ -155,12 +154,6 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
 
     for iteration in range(int(max_iter) + 1):
         check_budget("the Newton iterations")
-        if norm > tol and floor_of is not None and norm <= 1e6 * tol and norm <= floor_of(z):
-            return NewtonOutcome(
-                z, ShootingStatus.CONVERGED,
-                f"converged to the rounding floor: {what} = {norm:.1e} (the tolerance, {tol:.0e}, "
-                "is below what double precision resolves along this trajectory)",
-                iteration, norm, history, evaluations)
         if norm <= tol:
             # polish: up to two chord steps with the last Jacobian, kept only if they help,
             # take the residual from `tol` down to the rounding floor at almost no cost
@@ -213,6 +206,8 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
                 break
             alpha *= 0.5
         else:
+            if (settled := at_floor(z, norm, iteration)) is not None:
+                return settled
             message = (f"no decrease of {what} = {norm:.1e} along the Newton direction at "
                        f"iteration {iteration}: the switching structure (levels "
                        f"{np.asarray(levels).tolist()}) may be wrong or the guess too far; try "
@@ -241,6 +236,8 @@ def damped_newton(residual, complete_jacobian, z, edges: int, *, step, tol, max_
             evaluations += used
         J = J_trial
         history.append(norm)
+    if (settled := at_floor(z, norm, int(max_iter))) is not None:
+        return settled
     message = (f"no convergence in {max_iter} iterations ({what} = {norm:.1e}); raise "
                "`max_iter`, use step ρ = 1, or try another guess")
     return NewtonOutcome(z, ShootingStatus.MAX_ITERATIONS, message, int(max_iter), norm, history,

@@ -93,11 +93,12 @@ def _rounding_floor(problem: Problem, maneuver: float) -> float:
 
 def _trajectory_floor(problem: Problem, levels):
     """``z ↦`` the rounding level of ``x(tf)`` composed from the arcs of ``z`` (linear
-    dynamics): :data:`_FLOOR_UNITS` · eps · ``Σ_k (‖Φ_k‖ ‖x_k‖ + ‖g_k‖)`` over the arc maps
-    ``x_{k+1} = Φ_k x_k + g_k``.  Long arcs of a rigid body have terms far above the maneuver
-    (fuzz seed 36 of the unit-scale sample: ‖g‖ = 4500 and ‖x‖ = 790 for a maneuver of 52 over
-    197 s, so x(tf) is good to ~1e-9 while tol asks 5e-11; Newton met it in unit units by luck
-    and stalled in others)."""
+    dynamics): :data:`_FLOOR_UNITS` · eps · ``Σ_k ‖Φ(tf, t_{k+1})‖ (‖Φ_k‖ ‖x_k‖ + ‖g_k‖)``
+    over the arc maps ``x_{k+1} = Φ_k x_k + g_k``; consulted only where Newton stalls.
+    Long arcs of a rigid body have terms far above the maneuver (seed 36 of the fuzz
+    generator's unit-scale sample: ‖g‖ = 4500 and ‖x‖ = 790 for a maneuver of 52 over 197 s,
+    so x(tf) is good to ~1e-9 while tol asks 5e-11; Newton met it in unit units by luck and
+    stalled in others)."""
     n = problem.n
     eps = float(np.finfo(float).eps)
 
@@ -106,7 +107,12 @@ def _trajectory_floor(problem: Problem, levels):
         nodes, maps = problem.dynamics.propagate(problem.x0, levels, durations)
         terms = (np.abs(maps[:, :n, :n]).sum(axis=2).max(axis=1)
                  * np.abs(nodes[:-1]).max(axis=1) + np.abs(maps[:, :n, n]).max(axis=1))
-        return _FLOOR_UNITS * eps * float(np.sum(terms))
+        # each arc's rounding is carried to tf by the later arcs' transitions
+        later, carried = np.eye(n), 0.0
+        for k in range(len(terms) - 1, -1, -1):
+            carried += float(np.abs(later).sum(axis=1).max()) * float(terms[k])
+            later = later @ maps[k][:n, :n]
+        return _FLOOR_UNITS * eps * carried
 
     return floor_of
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.conditioning import SINGULAR_RCOND, equilibration
 from ..core.contracts import Problem
 from ..core.control import BangBang
 from ..core.errors import InputError
@@ -23,10 +24,6 @@ def _left_null_space(M: np.ndarray) -> np.ndarray:
     _, sigma, vt = np.linalg.svd(M.T)
     rank = int(np.sum(sigma > 1e-10 * max(1.0, sigma[0] if sigma.size else 0.0)))
     return vt[rank:].T
-
-#: Reciprocal condition below which the shooting's Newton calls a Jacobian singular
-#: (``bangbang.solver.newton``; the start layer does not import the solver).
-_SINGULAR_RCOND = 1e-13
 
 #: Time scales tried around the rigid-body time: flexible modes make the optimum longer.
 _TIME_FACTORS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
@@ -169,14 +166,19 @@ def _newton_distances(problem: TimeOptimalProblem, guesses) -> np.ndarray:
         J[:, :, i - 1] = (transition @ problem.B) * (levels[:, i - 1] - levels[:, i])[:, None]
     J[:, :, switches] = x @ problem.A.T + np.outer(levels[:, -1], problem.B)
     finals = np.array([g.final_time for g in guesses])
-    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)  # batched J⁺F
-    with np.errstate(divide="ignore"):
-        steps = np.einsum("kba,kb->ka", Vt, np.einsum("kab,ka->kb", U, problem.xf - x) / sigma)
+    # batched J⁺F on the equilibrated J, as Newton judges it (the step of a square system is
+    # unchanged; states in units far apart no longer make every guess look singular)
+    rows, columns = equilibration(J)
+    U, sigma, Vt = np.linalg.svd(J * rows[:, :, None] * columns[:, None, :],
+                                 full_matrices=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scaled = np.einsum("kab,ka->kb", U, (problem.xf - x) * rows) / sigma
+        steps = np.einsum("kba,kb->ka", Vt, scaled) * columns
     distances = np.linalg.norm(steps, axis=1) / finals
-    # a Jacobian Newton calls singular (σ_min/σ_max below its 1e-13) has a first step of
-    # rounding noise, short or long by chance: such a guess is last, not first (fuzz seed
-    # 253 in units 1e12: a singular guess ranked first at 14.9 against 2.8e13 in unit units)
-    singular = ~(sigma[:, -1] > _SINGULAR_RCOND * sigma[:, 0])
+    # a Jacobian Newton calls singular has a first step of rounding noise, short or long by
+    # chance: such a guess is last, not first (fuzz seed 253 in units 1e12: a singular guess
+    # ranked first at 14.9 against 2.8e13 in unit units)
+    singular = ~(sigma[:, -1] > SINGULAR_RCOND * sigma[:, 0])
     return np.where(singular | ~np.isfinite(distances), np.inf, distances)
 
 
