@@ -221,7 +221,10 @@ def test_robust_to_the_stiffness_with_two_inputs():
 
 def test_single_input_json_is_unchanged():
     """For one input every field is as before several inputs existed (stored from the
-    commit before them; only the wall time differs)."""
+    commit before them; only the wall time differs).  Regenerated once since, when the arc
+    maps' drive column was exponentiated at the size of the A Δt block with an exact last row
+    (scale invariance): switch times moved by at most 2 ulp, the residual norms at rounding
+    level, and the robust design's polish stopped one chord step earlier, at its floor."""
     stored = json.loads((ROOT / "tests" / "data" / "single_input_solutions.json").read_text())
     problems = {
         "two-mass-spring": bangbang.models.two_mass_spring(),

@@ -144,18 +144,26 @@ class LinearDynamics:
         ndarray, shape (k, n + 1, n + 1)
             ``E_k = expm([[A, B u_k], [0, 0]] Δt_k)``: ``[x_end; 1] = E_k [x_start; 1]``.
         """
-        # E_k is linear in its last column, so that column is exponentiated at unit size and
-        # scaled after: expm squares by the whole matrix's norm, and with |B u| ~ 1e9 (the
-        # fuzz's huge units) e^{A Δt} came out with errors ~1e-9 where 1e-16 was due, which
-        # made singular Jacobians look regular (seed 253's heuristic then led far astray)
+        # E_k is linear in its last column, so that column is exponentiated at the size of
+        # the A Δt block and scaled after: expm squares by the whole matrix's norm, and with
+        # |B u| ~ 1e9 (the fuzz's huge units) e^{A Δt} came out with errors ~1e-9 where
+        # 1e-16 was due, which made singular Jacobians look regular (seed 253's heuristic then
+        # led far astray).  Tied to A Δt, the matrix is the same in any units of the control
+        # and of time (a column of unit size per Δt was not: 3e-14 in time units of 1e-9)
         M = self._augmented(levels, durations)
         n = self.n
-        drive = np.linalg.norm(M[:, :n, n], axis=1) / np.maximum(
-            np.asarray(durations, dtype=float).reshape(-1), 1e-300)
-        drive = np.where(drive > 0, drive, 1.0)
-        M[:, :n, n] /= drive[:, None]
+        column = np.abs(M[:, :n, n]).sum(axis=1)
+        block = np.abs(M[:, :n, :n]).sum(axis=1).max(axis=1)
+        size = np.where(block > 0, block, np.abs(np.asarray(durations, dtype=float)).reshape(-1))
+        ratio = np.where((column > 0) & (size > 0), column / np.where(size > 0, size, 1.0), 1.0)
+        M[:, :n, n] /= ratio[:, None]
         E = expm(M)
-        E[:, :n, n] *= drive[:, None]
+        E[:, :n, n] *= ratio[:, None]
+        # the last row is exactly (0 … 0, 1); expm's rounding leaves ~1e-17 there, which
+        # multiplies x (1e6 in the benchmark at d = 1e6) into the next arc's "1", and so by
+        # its drive column: errors of 1e-11 relative, and a Newton that stalled above tol
+        E[:, n, :n] = 0.0
+        E[:, n, n] = 1.0
         return E
 
     def transitions(self, times) -> np.ndarray:
