@@ -270,3 +270,11 @@ def test_modal_data_is_shared_by_instances_and_bounded():
     assert len(hub_appendages._MODAL_CACHE) == hub_appendages._MODAL_CACHE_SIZE
     changed = first.modal(first.values({"EI": 123.0}), 2)["frequencies"]
     assert changed[1] != second.modal(second.values(), 2)["frequencies"][1]
+
+
+def test_the_continuations_answer_reports_the_callers_settings():
+    """Review finding: the answer returned as it is kept the nested quick attempt's settings
+    (max_iter 15 in the JSON for a solve asked with 80)."""
+    sol = bangbang.solve(bangbang.models.get("hub-appendages").problem(modes=3), max_iter=80)
+    assert sol.init["method"] == "continuation"
+    assert sol.to_dict()["settings"]["max_iter"] == 80

@@ -307,3 +307,21 @@ def test_a_long_rigid_arc_converges_to_its_rounding_floor(factor):
     assert sol.success and sol.certificate.scope == "global", sol.message
     assert sol.final_time == pytest.approx(196.949768975, rel=1e-10)
     assert sol.residual_norm <= 1e-9 * np.linalg.norm(xf)
+
+
+@pytest.mark.parametrize("s", [1.0, 1e7])
+def test_states_in_units_far_apart_keep_the_heuristic_ranking(s):
+    """Review finding: with the states in units 1e14 apart every heuristic guess's raw
+    Jacobian looked singular, so the ranking fell back to construction order although Newton
+    (equilibrated) takes them.  The ranking is judged on the equilibrated Jacobian too."""
+    from bangbang.starts.heuristic import heuristic_guesses
+
+    base = bangbang.models.two_mass_spring()
+    T = np.diag([s, 1.0, 1.0, 1.0 / s])
+    problem = bangbang.TimeOptimalProblem(T @ base.A @ np.linalg.inv(T), T @ base.B,
+                                          T @ base.x0, T @ base.xf, umax=1.0)
+    assert heuristic_guesses(problem)[0].final_time == pytest.approx(
+        heuristic_guesses(base)[0].final_time, rel=1e-12)
+    sol = bangbang.solve(problem)
+    assert sol.success and sol.init["method"] == "heuristic" and sol.init.attempts == 1
+    assert sol.final_time == pytest.approx(4.21786651, rel=1e-8)  # the benchmark's time

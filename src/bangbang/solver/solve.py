@@ -278,6 +278,7 @@ def _try_start(problem: Problem, start: Start, settings: Settings, requested: st
             tried.append(start.label)
             candidate.init = StartInfo(start.label, requested, len(tried),
                                        {**candidate.init.details, **details})
+            candidate.settings = settings  # the caller's, not the nested quick attempt's
             candidate.solve_time = time.perf_counter() - started
             return candidate
         candidate = candidate.control
@@ -368,8 +369,11 @@ def _prune(problem: Problem, shooting: ShootingResult, settings: Settings,
         else:
             candidate = BangBang(levels[:arc] + levels[arc + 2:],
                                  times[:arc - 1] + times[arc + 1:], control.final_time)
-        trial, verdict = attempt(problem, candidate, settings, max_iter, defer_short=True)
-        trial, verdict, _ = _reduce(problem, trial, verdict, settings, max_iter)
+        try:
+            trial, verdict = attempt(problem, candidate, settings, max_iter, defer_short=True)
+            trial, verdict, _ = _reduce(problem, trial, verdict, settings, max_iter)
+        except OutOfTime:  # the clock: the refused extremal stands, with its reasons
+            return None
         if verdict is not None and verdict.passed:
             return trial, verdict, arc + 1
     return None
