@@ -140,3 +140,33 @@ def test_a_dual_orthogonal_to_the_final_velocity_still_gives_its_structure():
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     guess, info = lp_guess(problem)
     assert "costate0" not in info and guess.final_time > 0
+
+
+@pytest.mark.slow  # ~25 s: 9 problems, each solved in three units
+def test_the_same_problem_in_other_units_has_the_same_answer():
+    """States and controls multiplied by 1e-9 or 1e9: the same outcome, and the same time to
+    1e-8, for the generator's unit-scale problems with n <= 4 (seeds 0-39 all agree; this is
+    0-7 and 36, the last to disagree: a long rigid arc whose arc maps' inexact last row
+    carried x ~ 1e9 into the next arc).  The campaign's tiny and huge scales certified 44 and
+    47 % against 54 % in unit units before the scale fixes."""
+    disagree = []
+    for seed in [*range(8), 36]:
+        p = fuzz.generate(seed, max_n=4, scales=("unit",))
+        outcomes = []
+        for factor in (1.0, 1e-9, 1e9):
+            try:
+                problem = bangbang.TimeOptimalProblem(
+                    np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]) * factor,
+                    np.array(p["xf"]) * factor, umax=p["umax"] * factor,
+                    umin=p["umin"] * factor)
+            except bangbang.InputError:
+                outcomes.append(("rejected", None))
+                continue
+            sol = bangbang.solve(problem, time_budget=10)
+            outcomes.append((sol.success, sol.final_time if sol.success else None))
+        same = all(o[0] == outcomes[0][0] for o in outcomes) and (
+            outcomes[0][0] is not True
+            or all(abs(o[1] - outcomes[0][1]) <= 1e-8 * outcomes[0][1] for o in outcomes))
+        if not same:
+            disagree.append((seed, outcomes))
+    assert not disagree, disagree
