@@ -224,7 +224,9 @@ def test_single_input_json_is_unchanged():
     commit before them; only the wall time differs).  Regenerated once since, when the arc
     maps' drive column was exponentiated at the size of the A Δt block with an exact last row
     (scale invariance): switch times moved by at most 2 ulp, the residual norms at rounding
-    level, and the robust design's polish stopped one chord step earlier, at its floor."""
+    level, and the robust design's polish stopped one chord step earlier, at its floor; and
+    once when the certificate's sampling stopped computing powers only to cut them off
+    (the benchmark's max |H|, a rounding-level diagnostic, 6.1e-15 -> 6.2e-15)."""
     stored = json.loads((ROOT / "tests" / "data" / "single_input_solutions.json").read_text())
     problems = {
         "two-mass-spring": bangbang.models.two_mass_spring(),

@@ -31,11 +31,14 @@ def sample_powers(step_matrices: np.ndarray, start_vectors: np.ndarray, count: i
     samples = start_vectors[:, None, :]
     power = step_matrices
     while samples.shape[1] < count + 1:
-        # samples holds E^0 v … E^(s-1) v; E^s (E^j v) extends it to 2s samples
-        advanced = samples @ power.transpose(0, 2, 1)
+        # samples holds E^0 v … E^(s-1) v; E^s (E^j v) extends it to 2s samples, or to the
+        # count + 1 asked for in the last round (no product is made only to be cut off)
+        missing = count + 1 - samples.shape[1]
+        advanced = samples[:, :missing] @ power.transpose(0, 2, 1)
         samples = np.concatenate([samples, advanced], axis=1)
-        power = power @ power
-    return samples[:, : count + 1, :]
+        if samples.shape[1] < count + 1:
+            power = power @ power
+    return samples
 
 
 class LinearPontryagin:
