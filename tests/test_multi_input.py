@@ -222,11 +222,10 @@ def test_robust_to_the_stiffness_with_two_inputs():
 def test_single_input_json_is_unchanged():
     """For one input every field is as before several inputs existed (stored from the
     commit before them; only the wall time differs).  Regenerated once since, when the arc
-    maps' drive column was exponentiated at the size of the A Δt block with an exact last row
-    (scale invariance): switch times moved by at most 2 ulp, the residual norms at rounding
-    level, and the robust design's polish stopped one chord step earlier, at its floor; and
-    once when the certificate's sampling stopped computing powers only to cut them off
-    (the benchmark's max |H|, a rounding-level diagnostic, 6.1e-15 -> 6.2e-15)."""
+    maps' drive column came to be exponentiated at the size of the A Δt block (scaled by a
+    power of 2, with an exact last row: scale invariance): the benchmark and the double
+    integrator are still bit for bit as first stored; the robust design's switch times moved
+    by at most 2 ulp, its residuals at rounding level."""
     stored = json.loads((ROOT / "tests" / "data" / "single_input_solutions.json").read_text())
     problems = {
         "two-mass-spring": bangbang.models.two_mass_spring(),

@@ -150,12 +150,17 @@ class LinearDynamics:
         # 1e-16 was due, which made singular Jacobians look regular (seed 253's heuristic then
         # led far astray).  Tied to A Δt, the matrix is the same in any units of the control
         # and of time (a column of unit size per Δt was not: 3e-14 in time units of 1e-9)
+        # (the ratio is a power of 2, so the scaling is exact; ‖A Δt‖₁ = ‖A‖₁ |Δt|, computed
+        # once per dynamics, keeps this at a few µs a call)
         M = self._augmented(levels, durations)
         n = self.n
         column = np.abs(M[:, :n, n]).sum(axis=1)
-        block = np.abs(M[:, :n, :n]).sum(axis=1).max(axis=1)
-        size = np.where(block > 0, block, np.abs(np.asarray(durations, dtype=float)).reshape(-1))
-        ratio = np.where((column > 0) & (size > 0), column / np.where(size > 0, size, 1.0), 1.0)
+        if "_block_norm" not in self.__dict__:
+            self._block_norm = float(np.abs(self.A).sum(axis=0).max())
+        size = np.abs(np.asarray(durations, dtype=float).reshape(-1)) * (self._block_norm or 1.0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            _, exponent = np.frexp(column / size)
+        ratio = np.where((column > 0) & (size > 0), np.ldexp(1.0, exponent), 1.0)
         M[:, :n, n] /= ratio[:, None]
         E = expm(M)
         E[:, :n, n] *= ratio[:, None]
