@@ -325,24 +325,3 @@ def test_states_in_units_far_apart_keep_the_heuristic_ranking(s):
     sol = bangbang.solve(problem)
     assert sol.success and sol.init["method"] == "heuristic" and sol.init.attempts == 1
     assert sol.final_time == pytest.approx(4.21786651, rel=1e-8)  # the benchmark's time
-
-
-def test_no_lp_horizon_before_overflow_is_said_first():
-    """Fuzz seed 18: a dense A with unstable modes, from rest, both bounds positive (so the
-    reachable sets need not grow and nothing is proved).  The LP start found no horizon that
-    reaches the target before e^(A T) overflows; that evidence now leads the message instead
-    of sitting in the list of starts tried (20 of the fuzz's 93 LP-unreachable targets)."""
-    A = [[-0.7976400829597924, 0.4756094562702809, -0.7819129742259875, 1.4214533062365011],
-         [0.6522528158233838, -0.2535734344750019, 0.4026789798390183, 1.1374849369835065],
-         [2.0002601978863566, -0.65165472775792, 0.7517457976989762, 0.36542948241014306],
-         [-0.19731151911053854, 0.770890662668495, 0.3576892747934939, 0.7596277158678857]]
-    B = [-0.0024914766372042224, 0.39496114690847944, 0.019602356389466728,
-         0.016572438548405812]
-    xf = [-132954.4235600224, 6278673.158361659, -5937384.109735143, 6279234.687981727]
-    sol = bangbang.solve(bangbang.TimeOptimalProblem(A, B, [0.0] * 4, xf,
-                                                     umax=49103427.58780379,
-                                                     umin=41091469.858632155))
-    assert not sol.success
-    assert sol.message.startswith("the target may be unreachable: the LP start found no "
-                                  "horizon up to"), sol.message
-    assert "overflows" in sol.message

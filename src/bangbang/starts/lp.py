@@ -17,8 +17,8 @@ from .heuristic import rigid_body_time
 #: Bisection on tf stops at this relative gap: Newton then polishes the structure the LP found.
 _LP_REL_GAP = 1e-4
 
-__all__ = ["HorizonOverflow", "NoHorizon", "banded_edges", "lp_dual_structure", "lp_guess",
-           "lp_quick_guess", "reach_matrix", "rigid_body_bound"]
+__all__ = ["NoHorizon", "banded_edges", "lp_dual_structure", "lp_guess", "lp_quick_guess",
+           "reach_matrix", "rigid_body_bound"]
 
 
 #: The scaled distance to the target below which a horizon counts as long enough.
@@ -47,17 +47,6 @@ class NoHorizon(SolveError):
     """The LP start found no horizon up to ``horizon`` that reaches the target, for a problem
     whose reachable sets grow with time: the target is then out of reach up to that time
     for every control on the grid (and, up to the grid's resolution, for every control)."""
-
-    def __init__(self, message: str, horizon: float):
-        super().__init__(message)
-        self.horizon = horizon
-
-
-class HorizonOverflow(SolveError):
-    """The LP start found no horizon that reaches the target before ``e^{A T}`` overflows, for
-    a problem whose reachable sets need not grow with time (a moving start, one-signed
-    bounds): evidence that the target may be out of reach, not a proof (a window of times
-    narrower than the grid's could still reach it)."""
 
     def __init__(self, message: str, horizon: float):
         super().__init__(message)
@@ -616,10 +605,10 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
     G, target = reach_matrix(problem, horizon, edges)
     n = len(target)  # conditions: the states, or the rows of a target set
     if not (np.all(np.isfinite(G)) and np.all(np.isfinite(target))):
-        raise HorizonOverflow(f"the LP start found no horizon up to {horizon:.3g} s that "
-                              "reaches the target (e^(A T) overflows there): an unstable mode "
-                              "may be beyond the control authority, or the problem's time "
-                              "scales too far apart for one grid", horizon)
+        raise SolveError(f"the LP start found no horizon up to {horizon:.3g} s that reaches "
+                         "the target (e^(A T) overflows there): an unstable mode may be beyond "
+                         "the control authority, or the problem's time scales too far apart "
+                         "for one grid")
     # scale each condition by its largest influence so fast modes are not lost to tolerances
     width = np.tile(np.atleast_1d(np.subtract(problem.umax, problem.umin)),
                     G.shape[1] // problem.inputs)
