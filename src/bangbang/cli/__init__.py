@@ -7,6 +7,7 @@ not be carried out); 2 bad input.  The layers: :mod:`.parser` reads the command 
 
 from __future__ import annotations
 
+import functools
 import sys
 
 from ..core.errors import InputError, SolveError
@@ -43,22 +44,19 @@ def main(argv: list[str] | None = None) -> int:
         return _main(argv)
 
 
-def _parser(build):
+@functools.cache
+def _parser():
     """The argument parser, built once per process (3 ms of every in-process call)."""
-    global _PARSER
-    if _PARSER is None:
-        _PARSER = build()
-    return _PARSER
+    from .parser import build_parser
 
-
-_PARSER = None
+    return build_parser()
 
 
 def _main(argv: list[str] | None) -> int:
     from .commands import COMMANDS, EXIT_BAD_INPUT, EXIT_FAILED
-    from .parser import UsageError, build_parser
+    from .parser import UsageError
 
-    parser = _parser(build_parser)
+    parser = _parser()
     try:
         args = parser.parse_args(argv)
         if args.command is None:

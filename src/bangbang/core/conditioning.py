@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SINGULAR_RCOND", "equilibration"]
+__all__ = ["SINGULAR_RCOND", "equilibration", "nearest_power_of_two"]
 
 #: A reciprocal condition of a Jacobian (``σ_min/σ_max``, or LAPACK's 1-norm estimate for
 #: square systems), after :func:`equilibration`, below which it is numerically singular: at
@@ -27,15 +27,22 @@ def equilibration(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rows : ndarray, shape (..., m)
     columns : ndarray, shape (..., n)
     """
-    rows = _power_of_two(np.max(np.abs(J), axis=-1))
-    columns = _power_of_two(np.max(np.abs(J * rows[..., :, None]), axis=-2))
+    rows = 1.0 / nearest_power_of_two(np.max(np.abs(J), axis=-1))
+    columns = 1.0 / nearest_power_of_two(np.max(np.abs(J * rows[..., :, None]), axis=-2))
     return rows, columns
 
 
-def _power_of_two(norms: np.ndarray) -> np.ndarray:
-    """``2^-round(log2 v)`` for each positive ``v`` (1 for zero or non-finite)."""
-    good = np.isfinite(norms) & (norms > 0)
+def nearest_power_of_two(values) -> np.ndarray:
+    """``2^round(log2 v)`` for each positive ``v`` (1 for zero or non-finite): a unit by
+    which ``v`` can be divided and multiplied back exactly.
+
+    Parameters
+    ----------
+    values : array_like
+    """
+    values = np.asarray(values, dtype=float)
+    good = np.isfinite(values) & (values > 0)
     with np.errstate(divide="ignore", over="ignore", under="ignore", invalid="ignore"):
-        exponents = np.where(good, -np.round(np.log2(np.where(good, norms, 1.0))), 0.0)
-    # within ±1000: a subnormal row (2^-1074) would otherwise overflow the scale to inf
+        exponents = np.where(good, np.round(np.log2(np.where(good, values, 1.0))), 0.0)
+    # within ±1000: a subnormal row (2^-1074) would otherwise overflow its inverse to inf
     return np.ldexp(1.0, np.clip(exponents, -1000, 1000).astype(int))

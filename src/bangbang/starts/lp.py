@@ -6,6 +6,7 @@ import numpy as np
 
 from ..core.budget import OutOfTime
 from ..core.budget import check as check_budget
+from ..core.conditioning import nearest_power_of_two
 from ..core.control import BangBang
 from ..core.errors import SolveError
 from ..linear.dynamics import sample_powers
@@ -623,8 +624,7 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
     cells = G.shape[1]
     size = np.max(np.abs(np.stack([np.atleast_1d(problem.umin), np.atleast_1d(problem.umax)])),
                   axis=0)
-    unit = np.where((size > 1e-3) & (size < 1e3), 1.0,
-                    2.0 ** np.round(np.log2(np.where(size > 0, size, 1.0))))
+    unit = np.where((size > 1e-3) & (size < 1e3), 1.0, nearest_power_of_two(size))
     unit = np.tile(unit, cells // problem.inputs)
     Gs, ts = G * unit / scale[:, None], target / scale
     bounds = list(zip(np.tile(np.atleast_1d(problem.umin), cells // problem.inputs) / unit,
