@@ -219,13 +219,48 @@ def test_robust_to_the_stiffness_with_two_inputs():
     assert errors[1] < 0.02 * errors[0]  # O(δ²): a tenth of δ gives a hundredth
 
 
+#: Fields at the rounding level: they must stay below the tolerance, not repeat their bits.
+_ROUNDING_FIELDS = {"residual_norm", "max_abs_hamiltonian", "costate_residual",
+                    "boundary_residual"}
+
+
+def _assert_same_answer(now, before, where):
+    """``now`` equals ``before`` in every string, integer and flag, and in every float to 1e-12
+    of the size of the list it belongs to (rounding-level fields: both below 1e-12)."""
+    if isinstance(before, dict):
+        assert set(now) == set(before), where
+        for key in before:
+            if key == "solve_time":
+                continue
+            if key in _ROUNDING_FIELDS:
+                assert now[key] <= 1e-12 and before[key] <= 1e-12, (where, key)
+            elif key == "residual_history":
+                # Newton's last step lands at the rounding floor, a step earlier or later
+                # by the last bits: the iterates agree until the floor
+                agree = [a for a in before[key] if a > 1e-9]
+                assert now[key][:len(agree)] == pytest.approx(agree, rel=1e-6), (where, key)
+                assert now[key][-1] <= 1e-12, (where, key)
+            elif key in ("iterations", "trajectory_evaluations"):
+                assert abs(now[key] - before[key]) <= 1, (where, key)
+            else:
+                _assert_same_answer(now[key], before[key], f"{where}/{key}")
+    elif isinstance(before, list) and before and isinstance(before[0], float):
+        scale = max(abs(v) for v in before)
+        assert now == pytest.approx(before, rel=0, abs=1e-12 * max(scale, 1e-300)), where
+    elif isinstance(before, float):
+        assert now == pytest.approx(before, rel=1e-12, abs=1e-300), where
+    else:
+        assert now == before, where
+
+
 def test_single_input_json_is_unchanged():
     """For one input every field is as before several inputs existed (stored from the
-    commit before them; only the wall time differs).  Regenerated once since, when the arc
-    maps' drive column came to be exponentiated at the size of the A Δt block (scaled by a
-    power of 2, with an exact last row: scale invariance): the benchmark and the double
-    integrator are still bit for bit as first stored; the robust design's switch times moved
-    by at most 2 ulp, its residuals at rounding level."""
+    commit before them): the same strings, flags and counts, every number to 12 digits of
+    its scale, rounding-level residuals below 1e-12.  Until the machine changed this was bit
+    for bit; on an AMD EPYC OpenBLAS picks other kernels than on the machine that stored it,
+    and the numbers moved by 1-341 ulp (the benchmark's switch times by 1 ulp, the robust
+    design's co-states by up to 5e-14 relative, and its Newton reached the rounding floor
+    one step sooner), at the commit that stored them as much as now."""
     stored = json.loads((ROOT / "tests" / "data" / "single_input_solutions.json").read_text())
     problems = {
         "two-mass-spring": bangbang.models.two_mass_spring(),
@@ -234,12 +269,7 @@ def test_single_input_json_is_unchanged():
         "robust-k": bangbang.robustify(bangbang.models.two_mass_spring(), ["k"]),
     }
     for name, problem in problems.items():
-        now = json.loads(bangbang.solve(problem).to_json())
-        before = stored[name]
-        assert set(now) == set(before), name
-        for field in before:
-            if field != "solve_time":
-                assert now[field] == before[field], (name, field)
+        _assert_same_answer(json.loads(bangbang.solve(problem).to_json()), stored[name], name)
 
 
 def test_merged_controls_round_trip():
