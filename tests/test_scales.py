@@ -99,11 +99,13 @@ def test_an_unreachable_target_is_a_failed_solution_that_says_so():
 def test_an_unstable_spiral_beyond_its_null_controllable_region_is_said_unreachable():
     """x'' − 0.2 x' + 1.01 x = u (eigenvalues 0.1 ± i), |u| <= 1, to rest at 0: the region
     that can be brought to rest is bounded (about |b| umax / 0.1 = 10), so x0 = (100, 0) is
-    out of it, while (1, 0) is solved.  The real-mode test cannot see a complex pair; the LP
-    start, whose reachable sets grow here (the target is held at rest), says so."""
+    out of it, while (1, 0) is solved.  The real-mode test cannot see a complex pair; the
+    separating direction of the unstable pair, in reversed time, proves it."""
     A = [[0.1, 1.0], [-1.0, 0.1]]
     far = bangbang.solve(bangbang.TimeOptimalProblem(A, [0, 1], [100, 0], [0, 0]))
-    assert not far.success and far.message.startswith("the target appears to be unreachable")
+    assert not far.success and far.message.startswith("the target is unreachable: the 2 "
+                                                      "unstable mode(s)")
+    assert np.isnan(far.final_time)
     near = bangbang.solve(bangbang.TimeOptimalProblem(A, [0, 1], [1, 0], [0, 0]))
     assert near.success and near.certificate.scope == "global"
 
@@ -147,20 +149,14 @@ def test_a_solve_stops_trying_starts_after_its_time_budget_and_says_so():
 
 
 def test_a_long_start_is_interrupted_at_the_budget():
-    """Fuzz seed 172: an LP-unreachable target on which the LP start ran 84 s against the 30 s
-    budget (the budget was checked only between starts).  Now the running start stops."""
-
-    A = [[-1.4924094113332966, 1.4407071064738077, -3.7016267788570407],
-         [0.2965111547596193, -3.2705812126659297, -2.221549657146995],
-         [0.5712004258033193, -1.1138006120276358, 0.8595162581974944]]
-    B = [-0.24346187838601382, 1.7846175317761734, 0.7416199813435783]
-    problem = bangbang.TimeOptimalProblem(
-        A, B, [-7.504933937810547, 0.2199680304404747, 2.2129026296337946],
-        [-30.795222036023777, 47.92960637358285, 115.12827301153432],
-        umax=0.9932342353050129)
+    """The two-mass spring with c = 100 (overdamped, certified in about 10 s): under a budget
+    of 1 s the running start stops and says so.  (Fuzz seed 172, whose LP start ran 84 s
+    against the 30 s budget, is now proven unreachable: tests/test_unreachable.py.)"""
+    problem = bangbang.models.two_mass_spring(c=100)
     sol = bangbang.solve(problem, time_budget=1.0)
     assert not sol.success  # (no timing assertion: the message says the start was stopped)
-    assert "(interrupted in " in sol.message and "raise `time_budget`" in sol.message
+    assert sol.stopped_by_budget
+    assert "raise `time_budget`" in sol.message
 
 
 def test_the_clock_never_decides_a_certificate_or_calls_a_target_unreachable():
@@ -203,26 +199,27 @@ def test_a_linearisation_at_the_target_that_cannot_be_solved_falls_back_to_the_s
 
 
 def test_growth_beyond_double_precision_is_named_in_the_failure():
-    """Fuzz seed 39 (benchmarks/fuzz.py): a dense 5-state system with an unstable mode
-    (rate 1.66) and a stable one (-1.61); the LP puts the minimum time near 19 s, where the
-    transition maps grow by ~1e14 and x(tf) keeps about 2 digits.  The failure says so."""
+    """Fuzz seed 63 (benchmarks/fuzz.py): a dense 5-state system with unstable modes; the
+    target was built from an admissible control of 4.21 s (so it is reachable), where the
+    transition maps grow by ~1e17 and x(tf) keeps no digit.  The failure says so.  (Seed 39,
+    used here before, is in fact unreachable: its damped modes cannot be steered there.)"""
     from bangbang.linear.reach import RESOLVABLE_GROWTH, transition_growth
 
-    A = [[0.2338872853944215, 0.14523875436827388, -0.6902929441706037, -0.9281847468033096,
-          0.27338644248478283],
-         [0.3416772896190278, 1.5111702567662961, -0.4850242784773844, 0.32564647334678015,
-          0.13764971286662775],
-         [-0.17278400928652202, -1.0196347085645487, -1.1704565752542588, 1.5497400573247124,
-          -0.3850407244711279],
-         [1.6100877832815184, 0.5665202121635993, -0.4894270765434693, 0.3661903552848715,
-          -1.189848344903724],
-         [-0.3641020054839089, 0.025799825513490027, 0.2687389789242935, -0.3882033063518507,
-          -0.7915468567651408]]
-    B = [0.13126239304400508, -0.3483221062992647, -0.1133162729476088, 1.0099503614363063,
-         1.3706796822834308]
-    xf = [12.546162538389437, 8.408098494560727, 30.98053739554084, 0.6529314069360206,
-          19.13323440080622]
-    problem = bangbang.TimeOptimalProblem(A, B, np.zeros(5), xf, umax=2.7281420065954523)
+    A = [[2.989931314525315, -2.2063626740695645, -3.5178072239291405, -3.029962411209613,
+          3.7336290778870374],
+         [-1.4416878894489151, 1.8231151912669885, 2.1542223537434255, 1.737256717584578,
+          -2.5584914944170807],
+         [-1.398541918435687, 1.354657390278416, 2.4955054937743633, 1.874429373497612,
+          -2.2778497447678414],
+         [-1.322426516203244, 1.099982602446415, 1.9636457662114757, 1.8959151024452305,
+          -1.8586601358777997],
+         [1.0472853949392436, -0.9824420597263093, -1.4803538205569564, -1.138890395489536,
+          2.1361303189973038]]
+    B = [-0.8758137643772277, 2.9972064990170226, 1.267068015752489, -0.10014462055275056,
+         -0.7815958236160777]
+    xf = [-1.8336665060992716e+16, 1.113400637191546e+16, 1.0799546888909178e+16,
+          9435266575538950.0, -7694932188297758.0]
+    problem = bangbang.TimeOptimalProblem(A, B, np.zeros(5), xf, umax=2.298301856806737)
     solution = bangbang.solve(problem, init="lp")
     assert not solution.success
     assert transition_growth(problem, solution.final_time) > RESOLVABLE_GROWTH

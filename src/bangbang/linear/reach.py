@@ -9,6 +9,7 @@ from .problem import TimeOptimalProblem
 __all__ = [
     "RESOLVABLE_GROWTH",
     "held_at_rest",
+    "separation_reason",
     "transition_growth",
     "unreachable_reason",
     "unresolvable_reason",
@@ -111,3 +112,244 @@ def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | No
             f"the switching function keep about {digits:.0f} correct digits, too few for the "
             "tolerance: rescale the model (remove modes far faster, slower or more unstable "
             "than the maneuver), or shorten the maneuver")
+
+
+#: A separation is claimed only with this much room, relative to the sizes of the terms that
+#: make it up (the verified bound's own rounding is ~1e-12 of them).
+_SEPARATION_ROOM = 1e-6
+#: Rates below this fraction of the fastest rate are not trusted as damped or unstable (a rigid
+#: body in non-modal coordinates has eigenvalues ±sqrt(eps)·scale from its defective zero pair).
+_TRUSTED_RATE = 1e-6
+#: The horizon over which the separating direction is sought and verified sample by sample:
+#: this many time constants of the slowest mode of the part (the rest is bounded in closed form).
+_SETTLED = 30.0
+_LP_CELLS = 2000
+_VERIFY_SAMPLES = (4096, 65536, 524288)
+
+
+def separation_reason(problem: TimeOptimalProblem) -> str | None:
+    """A proof that no control reaches the target at any time, or None when none is found.
+
+    The damped (or the unstable) modes span an invariant subspace: with an orthonormal basis
+    ``Z`` of the left invariant subspace (a real Schur form of ``Aᵀ``), ``p = Zᵀx`` obeys
+    ``p' = F p + β u`` with ``F`` stable, so ``x(T) = xf`` needs
+    ``pf − e^{FT} p0 = ∫₀ᵀ e^{Fτ} β w(τ) dτ`` for an admissible ``w``.  A direction ``c``
+    proves the target unreachable when, for every ``T ≥ 0``,
+
+        f(T) = cᵀ(pf − e^{FT} p0) − ∫₀ᵀ H(βᵀ e^{Fᵀτ} c) dτ > 0,
+
+    ``H(σ) = Σᵢ max(uminᵢ σᵢ, umaxᵢ σᵢ)`` the most any control makes of ``cᵀ(…)``.  The
+    unstable modes give the same form in reversed time (``F = −G``, ``p0 = −qf``,
+    ``pf = −q0``: the start must be recoverable against the modes' growth).  ``c`` comes from
+    an LP on a zero-order-hold grid at a horizon where the part has settled; the bound on
+    ``f`` is then verified for every ``T``, not on the grid: between samples by the second
+    derivative of ``σ`` (the integral) and the first derivative of ``e^{FT}p0``, beyond the
+    horizon by a Lyapunov function of ``F`` (``‖e^{Ft}‖`` decays at a verified rate).  A
+    sufficient test: the boundary of the reachable set, and targets reachable only through
+    modes that neither decay nor grow, are left to the solver.
+
+    Parameters
+    ----------
+    problem : TimeOptimalProblem
+
+    Returns
+    -------
+    str or None
+        The message of a failed solve (it starts with "the target is unreachable").
+    """
+    if problem.target is not None:
+        return None
+    A = np.asarray(problem.A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(problem.B, dtype=float).reshape(n, -1)
+    m = B.shape[1]
+    umin = np.broadcast_to(np.asarray(problem.umin, dtype=float), (m,))
+    umax = np.broadcast_to(np.asarray(problem.umax, dtype=float), (m,))
+    x0, xf = np.asarray(problem.x0, dtype=float), np.asarray(problem.xf, dtype=float)
+    for part in ("damped", "unstable"):
+        reduced = _invariant_part(A, part)
+        if reduced is None:
+            continue
+        Z, F = reduced
+        beta = Z.T @ B
+        if part == "damped":
+            p0, pf = Z.T @ x0, Z.T @ xf
+        else:
+            p0, pf = -(Z.T @ xf), -(Z.T @ x0)
+        found = _separate(F, beta, p0, pf, umin, umax)
+        if found is None:
+            continue
+        gap, found_direction = found
+        modes = np.linalg.eigvals(F)
+        rates = ", ".join(f"{abs(r):.3g}" for r in sorted(set(np.round(
+            np.abs(modes.real), 12)))[:4])
+        distance = gap / max(float(np.max(np.abs(found_direction))), 1e-300)
+        if part == "damped":
+            what = (f"its part in the {len(F)} damped mode(s) (decay rates {rates} 1/s) stays "
+                    f"at least {distance:.3g} away from every state the control can reach")
+            hint = "raise the control bound, or move the target"
+        else:
+            what = (f"the {len(F)} unstable mode(s) (growth rates {rates} 1/s) cannot be "
+                    f"held against their growth from the start: they stay at least "
+                    f"{distance:.3g} off")
+            hint = "raise the control bound, or move the start"
+        return (f"the target is unreachable: {what}, at every final time (1-norm in an "
+                f"orthonormal basis of those modes; a separating direction, verified); {hint}")
+    return None
+
+
+def _invariant_part(A: np.ndarray, part: str):
+    """``(Z, F)``: an orthonormal basis of the left invariant subspace of the damped (or the
+    unstable) modes, and ``F`` with ``Zᵀ A = F Zᵀ`` (``−F`` for the unstable part, so ``F`` is
+    stable either way); None without such modes or when the split is not clean."""
+    from scipy.linalg import schur
+
+    rates = np.linalg.eigvals(A).real
+    scale = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-300)
+    trusted = _TRUSTED_RATE * scale
+    sign = -1.0 if part == "damped" else 1.0
+    if not np.any(sign * rates > trusted):
+        return None
+    try:
+        T, Z, k = schur(A.T, output="real", sort=lambda re, im: sign * re > trusted)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if k == 0:
+        return None
+    Z = Z[:, :k]
+    F = T[:k, :k].T
+    if part == "unstable":
+        F = -F
+    # the reordering is backward stable; a split that leaves a large residual is not used
+    residual = np.linalg.norm(Z.T @ A - (F if part == "damped" else -F) @ Z.T)
+    if not residual <= 1e-10 * max(np.linalg.norm(A), 1e-300):
+        return None
+    if not np.max(np.linalg.eigvals(F).real) < -trusted:
+        return None
+    return Z, F
+
+
+def _support(sigma: np.ndarray, umin: np.ndarray, umax: np.ndarray) -> np.ndarray:
+    """``H(σ) = Σᵢ max(uminᵢ σᵢ, umaxᵢ σᵢ)`` along the last axis."""
+    return np.maximum(sigma * umin, sigma * umax).sum(axis=-1)
+
+
+def _separate(F, beta, p0, pf, umin, umax):
+    """``(gap, c)`` for a verified separating direction ``c``, or None."""
+    from scipy.linalg import expm
+    from scipy.optimize import linprog
+    from scipy.sparse import csr_matrix, hstack, identity, vstack
+
+    from .pontryagin import sample_powers
+
+    k, m = beta.shape
+    rate = float(-np.max(np.linalg.eigvals(F).real))
+    norm_F = float(np.linalg.norm(F, 2))
+    horizon = _SETTLED / rate
+    if not np.isfinite(horizon) or horizon * norm_F > 1e6:
+        return None  # too stiff or too slow a part to sample
+    # the LP: maximise cᵀ d − Σ t over -1 ≤ c ≤ 1, t_ji ≥ u cᵀ g_ji for u = umin_i, umax_i
+    cells = _LP_CELLS
+    h = horizon / cells
+    M = np.zeros((k + m, k + m))
+    M[:k, :k], M[:k, k:] = F * h, beta * h
+    E = expm(M)
+    step, gamma = E[:k, :k], E[:k, k:]
+    g = sample_powers(step[None], gamma.T, cells - 1)  # (m, cells, k): e^{F jh} Γ_i
+    with np.errstate(over="ignore", invalid="ignore"):
+        settled = expm(F * horizon)
+    d = pf - settled @ p0
+    if not (np.all(np.isfinite(g)) and np.all(np.isfinite(d))):
+        return None
+    G = g.transpose(1, 0, 2).reshape(cells * m, k)  # row (j, i)
+    lo = np.tile(umin, cells)[:, None] * G
+    hi = np.tile(umax, cells)[:, None] * G
+    count = cells * m
+    cost = np.concatenate([-d, np.ones(count)])
+    minus = -identity(count, format="csr")
+    A_ub = vstack([hstack([csr_matrix(lo), minus]), hstack([csr_matrix(hi), minus])],
+                  format="csr")
+    try:
+        res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(2 * count),
+                      bounds=[(-1.0, 1.0)] * k + [(None, None)] * count, method="highs")
+    except ValueError:
+        return None
+    if res.x is None or not -res.fun > 0:
+        return None
+    c = res.x[:k]
+    for samples in _VERIFY_SAMPLES:
+        verdict = _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples)
+        if verdict is None:
+            return None
+        if verdict[0] > 0:
+            return verdict[0], c
+    return None
+
+
+def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples):
+    """A lower bound on ``min_T f(T)`` for the direction ``c`` (see
+    :func:`separation_reason`) with the size of its terms, or None when it cannot be bounded.
+
+    Returns ``(gap, size)``: ``gap > 0`` proves the separation (it is set to ``-1`` when the
+    bound is below :data:`_SEPARATION_ROOM` of ``size``)."""
+    from scipy.linalg import expm, solve_continuous_lyapunov
+
+    from .pontryagin import sample_powers
+
+    h = horizon / samples
+    norm_F = float(np.linalg.norm(F, 2))
+    rows = sample_powers(expm(F.T * h)[None], c[None], samples)[0]  # r_j = cᵀ e^{F τ_j}
+    if not np.all(np.isfinite(rows)):
+        return None
+    sigma = rows @ beta  # (samples + 1, m)
+    drift = rows @ p0  # cᵀ e^{F τ_j} p0
+    reach = np.maximum(np.abs(umin), np.abs(umax))
+    spread = np.exp(norm_F * h)  # ‖e^{F s}‖ ≤ e^{‖F‖ s} inside a cell
+    size_r = np.linalg.norm(rows, axis=1)
+    # ∫ H(σ) over each cell: exact for the linear interpolant of σ, plus the interpolation
+    # error |σ − σ_lin| ≤ (h²/8) max|σ''| (h³/12 integrated), |σ''| ≤ ‖r_j‖ e^{‖F‖h} ‖F² β_i‖
+    s0, s1 = sigma[:-1], sigma[1:]
+    same = s0 * s1 >= 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = np.where(same, 0.5, s0 / (s0 - s1))
+    side0 = np.where(s0 > 0, umax, umin)
+    side1 = np.where(s1 > 0, umax, umin)
+    whole = 0.5 * h * (np.maximum(s0 * umin, s0 * umax) + np.maximum(s1 * umin, s1 * umax))
+    split = 0.5 * h * (theta * s0 * side0 + (1 - theta) * s1 * side1)
+    linear = np.where(same, whole, split).sum(axis=1)
+    curvature = np.linalg.norm(F @ F @ beta, axis=0)  # ‖F² β_i‖
+    slope = np.linalg.norm(F @ beta, axis=0)  # ‖F β_i‖
+    interp = (h ** 3 / 12) * spread * size_r[:-1, None] * curvature * reach
+    upper = np.concatenate([[0.0], np.cumsum(linear + interp.sum(axis=1))])  # ≥ ∫₀^{τ_j} H
+    # inside a cell [τ_j, τ_j + s] the integral gains at most
+    # h Σ ū_i (|σ_ji| + h ‖r_j‖ e^{‖F‖h} ‖Fβ_i‖), and cᵀ e^{FT} p0 moves by at most
+    # h ‖r_j‖ e^{‖F‖h} ‖F p0‖
+    gain = h * ((np.abs(s0) + h * spread * size_r[:-1, None] * slope) * reach).sum(axis=1)
+    wander = h * spread * size_r[:-1] * float(np.linalg.norm(F @ p0))
+    target = float(c @ pf)
+    inside = target - drift[:-1] - wander - upper[:-1] - gain
+    # beyond the horizon: y' = Fᵀ y with V = yᵀ P y, F P + P Fᵀ = −I: V' = yᵀ(F P + P Fᵀ)y ≤
+    # μ |y|² with μ < 0 verified, so |y(s)| ≤ sqrt(κ) |y(0)| e^{μ s / (2 λmax)}
+    try:
+        P = solve_continuous_lyapunov(F, -np.eye(len(F)))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    P = 0.5 * (P + P.T)
+    eig_P = np.linalg.eigvalsh(P)
+    mu = float(np.max(np.linalg.eigvalsh(F @ P + P @ F.T)))
+    if not (eig_P[0] > 0 and mu < 0):
+        return None
+    kappa = float(np.sqrt(eig_P[-1] / eig_P[0]))
+    last = float(size_r[-1])
+    tail_drift = kappa * last * float(np.linalg.norm(p0))
+    tail_integral = kappa * last * float(reach @ np.linalg.norm(beta, axis=0)) * (
+        2 * eig_P[-1] / -mu)
+    beyond = target - tail_drift - upper[-1] - tail_integral
+    gap = float(min(np.min(inside), beyond))
+    size = abs(target) + float(np.max(np.abs(drift))) + float(
+        np.sum(np.abs(linear)) + np.sum(interp)) + tail_drift + tail_integral
+    if not np.isfinite(gap):
+        return None
+    if gap <= _SEPARATION_ROOM * size:
+        return (-1.0, size)
+    return (gap, size)

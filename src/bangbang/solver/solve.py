@@ -14,7 +14,7 @@ from ..core.errors import InputError, SolveError
 from ..core.settings import INIT_METHODS, Settings
 from ..core.threads import owns_blas_threads
 from ..linear.problem import TimeOptimalProblem
-from ..linear.reach import unreachable_reason, unresolvable_reason
+from ..linear.reach import separation_reason, unreachable_reason, unresolvable_reason
 from ..nonlinear.problem import NonlinearProblem
 from ..starts.base import NoCandidate, Start, StartInfo, StartStrategy
 from ..starts.continuation import follow, homotopy_problem
@@ -175,6 +175,7 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
     out_of_time = False
     interrupted = None
     declined: list[SolveError] = []  # why starts could not form a candidate
+    checked = False  # whether a proof that the target is unreachable was looked for
     # a start still running at the budget is interrupted (core.budget): nothing a user types
     # runs past the budget without saying so.  The clock is read between steps (an LP solve,
     # a Newton iteration), so work stops a step's length early and the solve returns within it
@@ -193,6 +194,14 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
             if tried and time.perf_counter() - started > stop:
                 out_of_time = True
                 break
+            if start.label == "lp" and not checked:
+                # the cheap starts failed: before the LP start (which ran up to the 30 s
+                # budget on the fuzz's unreachable targets), look for a proof that no
+                # control reaches the target (one LP, and a verification when it separates)
+                checked = True
+                if (proof := _unreachable(problem, settings, started, tried,
+                                          requested)) is not None:
+                    return proof
             try:
                 solution = _try_start(problem, start, settings, requested, tried, started,
                                       declined)
@@ -205,6 +214,10 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
                 return solution
             if best is None or solution.status < best.status:
                 best = solution
+    # a proof that no control reaches the target outranks every start's failure
+    if (best is None or not best.converged) and not checked and (
+            proof := _unreachable(problem, settings, started, tried, requested)) is not None:
+        return proof
     if interrupted is not None:
         text = (f"stopped after the time budget of {settings.time_budget:g} s (interrupted "
                 f"in {interrupted}"
@@ -254,6 +267,23 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
 #: about a second here) must end within the budget (the fuzz's slowest unreachable targets
 #: stopped at 30.0–30.9 s against 30 when work stopped at the budget itself).
 _LAST_STEP = 1.5
+
+
+def _unreachable(problem: Problem, settings: Settings, started: float, tried: list[str],
+                 requested: str) -> Solution | None:
+    """A failed Solution saying the target is unreachable, when a separating direction
+    proves it (:func:`~bangbang.linear.reach.separation_reason`), else None."""
+    if not isinstance(problem, TimeOptimalProblem):
+        return None
+    reason = separation_reason(problem)
+    if reason is None:
+        return None
+    labels = ", ".join(entry.split(":", 1)[0] for entry in tried)
+    proof = Solution.unreachable(problem, f"{reason} (found after the starts {labels})"
+                                 if tried else reason, settings)
+    proof.init = StartInfo("none", requested, len(tried))
+    proof.solve_time = time.perf_counter() - started
+    return proof
 
 
 def _try_start(problem: Problem, start: Start, settings: Settings, requested: str,

@@ -165,6 +165,11 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
                              "here (a start or target held at rest)", horizon)
         return None
 
+    rates = np.linalg.eigvals(problem.dynamics.A).real
+    settled = np.inf
+    if simple and held_at_rest(problem) and np.max(rates) < -1e-6 * max(
+            1.0, problem.dynamics.fastest_rate):
+        settled = 40.0 / float(-np.max(rates))
     while True:
         try:
             gap = distance(upper)
@@ -179,6 +184,13 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             break
         short.append((upper, gap))
         lower, upper = upper, 2 * upper
+        if lower > settled:
+            # every mode is damped and has settled (e^{A T} < e^-40): from a start at rest
+            # the later reachable sets add nothing the LP could see
+            raise SolveError(
+                f"no horizon up to {lower:.3g} s reaches the target on the LP's grid, and "
+                "every mode of the system has settled by then: the target is probably "
+                "outside the reachable set")
         if upper > 1e6 * max(1.0, floor):
             upper = lower  # the last horizon tried, for the messages
             found = beyond(upper, "")
