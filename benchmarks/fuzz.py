@@ -391,12 +391,63 @@ def reachability(A, B, x0, xf, umin, umax):
     if np.any(re > 1e-9):
         horizon = min(horizon, 30.0 / float(re.max()))
     best = np.inf
+    unverified = False
     for k in range(10):
-        s, _ = reach_lp(A, B, x0, xf, umin, umax, horizon * 2.0 ** -k, cells=600)
+        T = horizon * 2.0 ** -k
+        s, v = reach_lp(A, B, x0, xf, umin, umax, T, cells=600)
         best = min(best, s)
         if s <= LP_BISECT:
-            return True, horizon, best
-    return False, horizon, best
+            # the LP's residual is per row's control authority, which e^{AT} ~ 1e13 makes
+            # huge: seeds 13, 39, 208 "reached" with the LP's own control missing by 16×
+            # ‖xf‖; the control is propagated exactly here and must hit the target
+            if _zoh_miss(A, B, x0, xf, umin + (umax - umin) * v, T) <= RESIM_TOL:
+                return True, horizon, best
+            unverified = True
+    return (None if unverified else False), horizon, best
+
+
+def projection_unreachable(A, B, x0, xf, umin, umax) -> bool:
+    """Evidence (not proof) that the damped or the unstable modes alone cannot be steered:
+    the LP on the projected system, in a basis of left eigenvectors (not bangbang's Schur
+    form), misses at every horizon of a scan by more than 1e-3 of its control authority.
+
+    The unstable part is run backward (``q' = −Gq − γu`` from ``qf`` to ``q0``: stable).  Only
+    where the part's reachable sets grow with time (the start, or for the backward run the
+    target, held at rest inside the bounds): otherwise a target can be reachable in a window
+    of times narrower than the scan (seed 6: at 0.199 s only, one-signed bounds)."""
+    lam, W = np.linalg.eig(A.T)
+    scale = float(np.abs(lam).max())
+    for sign in (-1.0, 1.0):
+        part = sign * lam.real > 1e-6 * scale
+        if not np.any(part) or not nested(A, B, x0 if sign < 0 else xf, umin, umax):
+            continue
+        V = np.hstack([W[:, part].real, W[:, part].imag])
+        U, sv, _ = np.linalg.svd(V, full_matrices=False)
+        Z = U[:, sv > 1e-10 * sv[0]]
+        F = Z.T @ A @ Z
+        if np.linalg.norm(Z.T @ A - F @ Z.T) > 1e-9 * np.linalg.norm(A):
+            continue
+        b, z0, zf = Z.T @ B, Z.T @ x0, Z.T @ xf
+        if sign > 0:
+            F, b, z0, zf = -F, -b, zf, z0
+        ev = np.linalg.eigvals(F)
+        rate, fastest = -float(ev.real.max()), float(np.abs(ev).max())
+        longest = 40.0 / rate
+        cells = int(min(8000, max(800, 20 * longest * fastest / (2 * np.pi))))
+        best = min(reach_lp(F, b, z0, zf, umin, umax, T, cells=cells)[0]
+                   for T in np.geomspace(1e-3 * longest, longest, 40))
+        if best > 1e-3:
+            return True
+    return False
+
+
+def _zoh_miss(A, B, x0, xf, cell_values, T):
+    """``‖x(T) − xf‖ / ‖xf − x0‖`` under piecewise-constant controls on equal cells."""
+    Phi, Gam = _zoh(A, B, T / len(cell_values))
+    x = np.array(x0, dtype=float)
+    for u in cell_values:
+        x = Phi @ x + Gam * u
+    return float(np.linalg.norm(x - xf)) / max(float(np.linalg.norm(xf - x0)), 1e-300)
 
 
 def _bang_final(A, B, x0, levels, durations):
@@ -643,6 +694,8 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
         else:
             ok, horizon, best = reachability(A, B, x0, xf, umin, umax)
             out["reachable"], out["reach_how"], out["reach_s"] = ok, "lp", best
+            if ok is not True and projection_unreachable(A, B, x0, xf, umin, umax):
+                out["reachable"], out["reach_how"] = False, "projection"
             out["reach_horizon"] = horizon
     return out
 
@@ -728,6 +781,19 @@ def false_certificate(r):
     return True
 
 
+def claims_unreachable(r):
+    """The solver's message says the target is unreachable (a proof or a scalar bound)."""
+    return r["outcome"] == "failed" and r.get("message", "").startswith(
+        "the target is unreachable")
+
+
+def false_unreachable(r):
+    """The solver says the target is unreachable, and the fuzz shows it reachable (built
+    from an admissible control, by theory, or by an LP whose control was propagated and hit
+    it): as bad as a false certificate."""
+    return claims_unreachable(r) and r.get("reachable") is True
+
+
 def local_not_fastest(r):
     """Certified "local" (necessary conditions only), and a faster control exists."""
     return (r["outcome"] == "certified" and r.get("scope") == "local"
@@ -787,6 +853,7 @@ def summarise(records, wall, jobs):
                  f"{len(budgeted)} (seeds {' '.join(str(r['seed']) for r in budgeted)}); the "
                  f"longest solve that returned took {slowest:.2f} s")
     for title, pick in (("FALSE CERTIFICATES", false_certificate),
+                        ("FALSE UNREACHABLE CLAIMS", false_unreachable),
                         ("EXCEPTIONS", lambda r: r["outcome"] == "exception"),
                         ("HANGS", lambda r: r["outcome"] == "hang"),
                         ("CHECK ERRORS/TIMEOUTS",
@@ -831,6 +898,14 @@ def summarise(records, wall, jobs):
         if kinds:
             lines.append(f"  {outcome}: " + "; ".join(f"{v}× {k}" for k, v in
                                                       kinds.most_common(6)))
+    claims = [r for r in records if claims_unreachable(r)]
+    evidence = Counter(r.get("reach_how") if r.get("reachable") is False
+                       else "undecided" if r.get("reachable") is None else "REACHABLE"
+                       for r in claims)
+    lines.append(f"the solver says 'the target is unreachable' for {len(claims)} targets: "
+                 f"{dict(evidence)} "
+                 "by the fuzz's own evidence (lp: no horizon of its scan reaches; projection: "
+                 "the damped or unstable modes alone cannot be steered, nested sets)")
     reach_fail = [r for r in failed if r.get("reachable") is True]
     lines.append(f"reachable targets whose failure message includes the LP start's 'no horizon "
                  f"that reaches the target': "
