@@ -510,7 +510,9 @@ def _is_oscillatory(A):
 
 
 #: Growth bands of the transition maps over the horizon (see ``bangbang.linear.reach``).
-GROWTH_BANDS = (1.0, 1e2, 1e4, 1e6, 1e8, 1e10, 1e12, 1e16, np.inf)
+#: From 0: a strongly damped system has ‖e^{AT}‖ < 1 (40 such problems fell outside a first
+#: band that began at 1, while the "resolvable" count below included them)
+GROWTH_BANDS = (0.0, 1e2, 1e4, 1e6, 1e8, 1e10, 1e12, 1e16, np.inf)
 
 
 def _growth_table(records) -> str:
