@@ -52,11 +52,12 @@ def _sample(seeds, stop_early=False, **restrict):
     records = []
     for seed in seeds:
         records.append(fuzz.run_one(seed, brute=False, lp=False, **restrict))
-        bad = records[-1]["outcome"] in ("exception", "hang") or fuzz.false_certificate(records[-1])
+        bad = (records[-1]["outcome"] in ("exception", "hang")
+               or fuzz.false_certificate(records[-1]) or fuzz.false_unreachable(records[-1]))
         if bad and stop_early:
             break
     exceptions = [r for r in records if r["outcome"] in ("exception", "hang")]
-    false = [r for r in records if fuzz.false_certificate(r)]
+    false = [r for r in records if fuzz.false_certificate(r) or fuzz.false_unreachable(r)]
     return records, exceptions, false
 
 
@@ -97,6 +98,24 @@ def test_checks_catch_a_slow_control():
     # and a control that stops short misses in re-simulation
     xT = fuzz.resimulate(A, B, np.zeros(2), np.array([1.0, -1.0]), np.array([0.0, 0.9, 1.8]))
     assert np.linalg.norm(xT - np.array([1.0, 0.0])) > 1e-2
+
+
+def test_an_lp_reach_counts_only_when_its_control_hits_the_target():
+    """Fuzz seed 269: the harness's long-horizon LP "reached" the target with a residual of
+    1e-10 per unit of each row's control authority, which e^{AT} had made huge; its control,
+    propagated, misses by far more than the target's size.  Undecided now, not reachable (and
+    the solver proves the damped mode cannot be steered there)."""
+    p = fuzz.generate(269)
+    args = (np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]), np.array(p["xf"]),
+            p["umin"], p["umax"])
+    verdict, horizon, _ = fuzz.reachability(*args)
+    assert verdict is None
+    residual, v = fuzz.reach_lp(*args, horizon, cells=600)
+    assert residual <= fuzz.LP_BISECT  # the LP's own verdict: "reached"
+    cells = p["umin"] + (p["umax"] - p["umin"]) * v
+    assert fuzz._zoh_miss(*args[:4], cells, horizon) > 1.0
+    problem = bangbang.TimeOptimalProblem(*args[:4], umin=p["umin"], umax=p["umax"])
+    assert bangbang.linear.reach.separation_reason(problem) is not None
 
 
 def test_sample_clear_of_known_bugs():
