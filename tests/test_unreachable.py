@@ -127,3 +127,45 @@ def test_the_cli_exits_1_with_the_proof(tmp_path):
     data = json.loads(out.read_text())
     assert data["success"] is False and data["final_time"] is None
     assert data["message"].startswith("the target is unreachable")
+
+
+def test_a_rigid_body_in_rotated_coordinates_is_never_damped():
+    """Review reproducers: a double integrator with ``A @ A == 0`` exactly, in coordinates
+    where its computed eigenvalues are ±sqrt(eps)·‖A‖.  Measured against the largest
+    eigenvalue those passed as a damped mode that caps the velocity, and targets reached in
+    2^27 s (and, with coupling 2^20 and an unstable mode beside it, in 128 s) were called
+    unreachable.  Rates are trusted against ‖A‖ now, and the exact subspace is bounded."""
+    A = np.array([[-3.0, -4.0], [2.25, 3.0]])
+    B = np.array([1.0, -1.0])
+    assert not np.any(A @ A)
+    t1 = 2.0 ** 26  # +1 on [0, t1), −1 on [t1, 2 t1) from rest: x(2 t1) = A B t1² exactly
+    assert separation_reason(bangbang.TimeOptimalProblem(A, B, [0.0, 0.0],
+                                                         A @ B * t1 ** 2)) is None
+    A3 = np.zeros((3, 3))
+    A3[:2, :2] = 2.0 ** 20 * A
+    A3[2, 2] = 1.0
+    B3 = np.zeros((3, 2))
+    B3[:2, 0], B3[2, 1] = (1.0, -1.0), 1.0
+    built = bangbang.TimeOptimalProblem(A3, B3, np.zeros(3), A3 @ B3[:, 0] * 64.0 ** 2,
+                                        umax=[1.0, 1.0])
+    assert separation_reason(built) is None
+
+
+def test_the_projection_of_a_large_state_is_not_trusted_past_its_rounding():
+    """Review reproducer: y = x1 − 3 x2 (y' = −y + u1) and z = x2 (z' = 6z + u2); the target
+    has y = 0 exactly and z = 2^52, reached in 7 s.  The rounding of Zᵀxf (eps·‖xf‖ ~ 1)
+    made y look 0.184 beyond its reach; the bound now subtracts it."""
+    A = np.array([[-1.0, 21.0], [0.0, 6.0]])
+    B = np.array([[1.0, 3.0], [0.0, 1.0]])
+    problem = bangbang.TimeOptimalProblem(A, B, [0.0, 0.0], [3 * 2.0 ** 52, 2.0 ** 52],
+                                          umax=[1.0, 1.0])
+    assert separation_reason(problem) is None
+
+
+def test_extreme_time_scales_neither_raise_nor_lose_the_proof():
+    """Review reproducer: a rate of 1e-140 overflowed ``h**3`` (OverflowError).  In the part's
+    own time units the proof holds at any time scale: x' = −1e-140 x + 1e-140 u to 2."""
+    for rate in (1e-140, 1e-9, 1.0, 1e9):
+        problem = bangbang.TimeOptimalProblem([[-rate]], [rate], [0.0], [2.0])
+        reason = separation_reason(problem)
+        assert reason is not None and "at least 1 away" in reason, (rate, reason)

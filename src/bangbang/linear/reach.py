@@ -117,36 +117,47 @@ def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | No
 #: A separation is claimed only with this much room, relative to the sizes of the terms that
 #: make it up (the verified bound's own rounding is ~1e-12 of them).
 _SEPARATION_ROOM = 1e-6
-#: Rates below this fraction of the fastest rate are not trusted as damped or unstable (a rigid
-#: body in non-modal coordinates has eigenvalues ±sqrt(eps)·scale from its defective zero pair).
+#: Rates below this fraction of ``‖A‖₁`` are not trusted as damped or unstable (a rigid body in
+#: non-modal coordinates has eigenvalues ±sqrt(eps)·‖A‖ from its defective zero pair; measured
+#: against the largest eigenvalue instead, a review's rigid body with coupling 2^20 passed them).
 _TRUSTED_RATE = 1e-6
-#: The horizon over which the separating direction is sought and verified sample by sample:
-#: this many time constants of the slowest mode of the part (the rest is bounded in closed form).
+#: The horizon over which the separating direction is sought and verified sample by sample, in
+#: time constants of the slowest mode of the part (the rest is bounded in closed form).
 _SETTLED = 30.0
 _LP_CELLS = 2000
+_LP_SECONDS = 1.0  # HiGHS's time limit: a review found a 6-state LP that took 40 s
 _VERIFY_SAMPLES = (4096, 65536, 524288)
+#: Above this many states the Sylvester operator whose smallest singular value bounds the
+#: invariant subspace's error (``k (n − k)`` square) is not formed: no proof is sought.
+_MAX_STATES = 40
 
 
 def separation_reason(problem: TimeOptimalProblem) -> str | None:
     """A proof that no control reaches the target at any time, or None when none is found.
 
-    The damped (or the unstable) modes span an invariant subspace: with an orthonormal basis
-    ``Z`` of the left invariant subspace (a real Schur form of ``Aᵀ``), ``p = Zᵀx`` obeys
-    ``p' = F p + β u`` with ``F`` stable, so ``x(T) = xf`` needs
-    ``pf − e^{FT} p0 = ∫₀ᵀ e^{Fτ} β w(τ) dτ`` for an admissible ``w``.  A direction ``c``
-    proves the target unreachable when, for every ``T ≥ 0``,
+    The damped (or the unstable) modes span an invariant subspace: with a basis ``Y`` of the
+    left invariant subspace, ``p = Yᵀx`` obeys ``p' = F p + β u`` with ``F`` stable, so
+    ``x(T) = xf`` needs ``pf − e^{FT} p0 = ∫₀ᵀ e^{Fτ} β w(τ) dτ`` for an admissible ``w``.
+    A direction ``c`` proves the target unreachable when, for every ``T ≥ 0``,
 
         f(T) = cᵀ(pf − e^{FT} p0) − ∫₀ᵀ H(βᵀ e^{Fᵀτ} c) dτ > 0,
 
     ``H(σ) = Σᵢ max(uminᵢ σᵢ, umaxᵢ σᵢ)`` the most any control makes of ``cᵀ(…)``.  The
     unstable modes give the same form in reversed time (``F = −G``, ``p0 = −qf``,
-    ``pf = −q0``: the start must be recoverable against the modes' growth).  ``c`` comes from
-    an LP on a zero-order-hold grid at a horizon where the part has settled; the bound on
-    ``f`` is then verified for every ``T``, not on the grid: between samples by the second
-    derivative of ``σ`` (the integral) and the first derivative of ``e^{FT}p0``, beyond the
-    horizon by a Lyapunov function of ``F`` (``‖e^{Ft}‖`` decays at a verified rate).  A
-    sufficient test: the boundary of the reachable set, and targets reachable only through
-    modes that neither decay nor grow, are left to the solver.
+    ``pf = −q0``: the start must be recoverable against the modes' growth).
+
+    The computed subspace (a reordered real Schur form of ``Aᵀ``) is not exactly invariant, and
+    a coupling through its error would act over all time, so the bound is made for the exact
+    subspace: by Stewart's theorem it lies within ``‖P‖ ≤ 2‖G₂₁‖/sep`` of the computed one
+    (``G`` the Schur form's residual, ``sep`` the smallest singular value of its Sylvester
+    operator), which moves ``F``, ``β``, ``p0`` and ``pf`` by amounts bounded from the data
+    alone; their effect on ``f`` is bounded through the decay of ``e^{Ft}`` and subtracted.
+    ``c`` comes from an LP on a zero-order-hold grid at a horizon where the part has settled;
+    the bound on ``f`` is then verified for every ``T``, not on the grid: between samples by
+    the second derivative of ``σ`` (the integral) and the first derivative of ``e^{FT}p0``,
+    beyond the horizon by a Lyapunov function of ``F``.  A sufficient test: the boundary of the
+    reachable set, targets reachable only through modes that neither decay nor grow, and parts
+    not well separated from the rest of the spectrum are left to the solver.
 
     Parameters
     ----------
@@ -166,24 +177,16 @@ def separation_reason(problem: TimeOptimalProblem) -> str | None:
     umin = np.broadcast_to(np.asarray(problem.umin, dtype=float), (m,))
     umax = np.broadcast_to(np.asarray(problem.umax, dtype=float), (m,))
     x0, xf = np.asarray(problem.x0, dtype=float), np.asarray(problem.xf, dtype=float)
+    if n > _MAX_STATES:
+        return None
     for part in ("damped", "unstable"):
-        reduced = _invariant_part(A, part)
-        if reduced is None:
-            continue
-        Z, F = reduced
-        beta = Z.T @ B
-        if part == "damped":
-            p0, pf = Z.T @ x0, Z.T @ xf
-        else:
-            p0, pf = -(Z.T @ xf), -(Z.T @ x0)
-        found = _separate(F, beta, p0, pf, umin, umax)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+            found = _prove_part(A, B, x0, xf, umin, umax, part)
         if found is None:
             continue
-        gap, found_direction = found
-        modes = np.linalg.eigvals(F)
-        rates = ", ".join(f"{abs(r):.3g}" for r in sorted(set(np.round(
-            np.abs(modes.real), 12)))[:4])
-        distance = gap / max(float(np.max(np.abs(found_direction))), 1e-300)
+        distance, F = found
+        rates = ", ".join(sorted({f"{abs(r):.3g}" for r in np.linalg.eigvals(F).real},
+                                key=float)[:4])
         if part == "damped":
             what = (f"its part in the {len(F)} damped mode(s) (decay rates {rates} 1/s) stays "
                     f"at least {distance:.3g} away from every state the control can reach")
@@ -193,40 +196,89 @@ def separation_reason(problem: TimeOptimalProblem) -> str | None:
                     f"held against their growth from the start: they stay at least "
                     f"{distance:.3g} off")
             hint = "raise the control bound, or move the start"
-        return (f"the target is unreachable: {what}, at every final time (1-norm in an "
-                f"orthonormal basis of those modes; a separating direction, verified); {hint}")
+        return (f"the target is unreachable: {what}, at every final time (1-norm in a basis "
+                f"of those modes; a separating direction, verified); {hint}")
     return None
 
 
+def _prove_part(A, B, x0, xf, umin, umax, part):
+    """``(distance, F)`` when a direction in the ``part`` ("damped" or "unstable") is verified
+    to separate the target, else None (``F`` in 1/s, for the message)."""
+    reduced = _invariant_part(A, part)
+    if reduced is None:
+        return None
+    Z, F, subspace, drift_error = reduced
+    eps = np.finfo(float).eps
+    beta = Z.T @ B
+    if part == "damped":
+        p0, pf = Z.T @ x0, Z.T @ xf
+        start, end = x0, xf
+    else:
+        p0, pf = -(Z.T @ xf), -(Z.T @ x0)
+        start, end = xf, x0
+    n = len(A)
+    rounding = 4 * n * eps
+    errors = {  # the exact subspace's data differ from the computed by at most these
+        "F": drift_error,
+        "beta": (subspace + rounding) * np.linalg.norm(B, axis=0),
+        "p0": (subspace + rounding) * float(np.linalg.norm(start)),
+        "pf": (subspace + rounding) * float(np.linalg.norm(end)),
+    }
+    # in time units of the part's slowest rate: the LP and the samples see F of unit decay
+    rate = float(-np.max(np.linalg.eigvals(F).real))
+    if not (np.isfinite(rate) and rate > 0):
+        return None
+    scaled = {"F": errors["F"] / rate, "beta": errors["beta"] / rate, "p0": errors["p0"],
+              "pf": errors["pf"]}
+    found = _separate(F / rate, beta / rate, p0, pf, umin, umax, scaled)
+    if found is None:
+        return None
+    gap, c = found
+    return gap / max(float(np.max(np.abs(c))), 1e-300), F
+
+
 def _invariant_part(A: np.ndarray, part: str):
-    """``(Z, F)``: an orthonormal basis of the left invariant subspace of the damped (or the
-    unstable) modes, and ``F`` with ``Zᵀ A = F Zᵀ`` (``−F`` for the unstable part, so ``F`` is
-    stable either way); None without such modes or when the split is not clean."""
+    """``(Z, F, ‖P‖, ‖ΔF‖)``: an orthonormal basis ``Z`` of the computed left invariant
+    subspace of the damped (or the unstable) modes and ``F`` with ``Zᵀ A ≈ F Zᵀ`` (``−F`` for
+    the unstable part, so ``F`` is stable either way), with Stewart's bounds on how far the
+    exact subspace ``Z + Z₂P`` and its ``F`` are from them; None without such modes, or when
+    the part is too close to the rest of the spectrum for the bound to hold."""
     from scipy.linalg import schur
 
-    rates = np.linalg.eigvals(A).real
-    scale = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-300)
-    trusted = _TRUSTED_RATE * scale
-    sign = -1.0 if part == "damped" else 1.0
-    if not np.any(sign * rates > trusted):
+    n = len(A)
+    norm_A = float(np.linalg.norm(A, 1))
+    if not (np.isfinite(norm_A) and norm_A > 0):
         return None
+    trusted = _TRUSTED_RATE * norm_A
+    sign = -1.0 if part == "damped" else 1.0
     try:
         T, Z, k = schur(A.T, output="real", sort=lambda re, im: sign * re > trusted)
     except (ValueError, np.linalg.LinAlgError):
         return None
     if k == 0:
         return None
-    Z = Z[:, :k]
-    F = T[:k, :k].T
-    if part == "unstable":
-        F = -F
-    # the reordering is backward stable; a split that leaves a large residual is not used
-    residual = np.linalg.norm(Z.T @ A - (F if part == "damped" else -F) @ Z.T)
-    if not residual <= 1e-10 * max(np.linalg.norm(A), 1e-300):
-        return None
+    eps = np.finfo(float).eps
+    G = Z.T @ A.T @ Z - T  # the Schur form's residual (and Z's departure from orthogonality)
+    slack = 8 * n * eps * float(np.linalg.norm(A))
+    g11 = float(np.linalg.norm(G[:k, :k])) + slack
+    if k < n:
+        g12 = float(np.linalg.norm(G[:k, k:])) + slack
+        g21 = float(np.linalg.norm(G[k:, :k])) + slack
+        g22 = float(np.linalg.norm(G[k:, k:])) + slack
+        T11, T22 = T[:k, :k], T[k:, k:]
+        sylvester = np.kron(np.eye(k), T22) - np.kron(T11.T, np.eye(n - k))
+        sep = float(np.linalg.svd(sylvester, compute_uv=False)[-1]) - g11 - g22
+        coupling = float(np.linalg.norm(T[:k, k:])) + g12
+        if not (sep > 0 and g21 * coupling < sep ** 2 / 4):
+            return None
+        subspace = 2 * g21 / sep  # ‖P‖_F (Stewart 1973)
+        drift_error = g11 + coupling * subspace
+    else:
+        subspace, drift_error = 0.0, g11
+    F = T[:k, :k].T * (1.0 if part == "damped" else -1.0)
     if not np.max(np.linalg.eigvals(F).real) < -trusted:
         return None
-    return Z, F
+    return Z[:, :k], F, subspace, drift_error
 
 
 def _support(sigma: np.ndarray, umin: np.ndarray, umax: np.ndarray) -> np.ndarray:
@@ -234,8 +286,8 @@ def _support(sigma: np.ndarray, umin: np.ndarray, umax: np.ndarray) -> np.ndarra
     return np.maximum(sigma * umin, sigma * umax).sum(axis=-1)
 
 
-def _separate(F, beta, p0, pf, umin, umax):
-    """``(gap, c)`` for a verified separating direction ``c``, or None."""
+def _separate(F, beta, p0, pf, umin, umax, errors):
+    """``(gap, c)`` for a verified separating direction ``c``, or None (``F`` of unit decay)."""
     from scipy.linalg import expm
     from scipy.optimize import linprog
     from scipy.sparse import csr_matrix, hstack, identity, vstack
@@ -243,11 +295,10 @@ def _separate(F, beta, p0, pf, umin, umax):
     from .pontryagin import sample_powers
 
     k, m = beta.shape
-    rate = float(-np.max(np.linalg.eigvals(F).real))
     norm_F = float(np.linalg.norm(F, 2))
-    horizon = _SETTLED / rate
-    if not np.isfinite(horizon) or horizon * norm_F > 1e6:
-        return None  # too stiff or too slow a part to sample
+    horizon = _SETTLED
+    if not np.isfinite(norm_F) or horizon * norm_F > 1e6:
+        return None  # too stiff a part to sample
     # the LP: maximise cᵀ d − Σ t over -1 ≤ c ≤ 1, t_ji ≥ u cᵀ g_ji for u = umin_i, umax_i
     cells = _LP_CELLS
     h = horizon / cells
@@ -256,9 +307,7 @@ def _separate(F, beta, p0, pf, umin, umax):
     E = expm(M)
     step, gamma = E[:k, :k], E[:k, k:]
     g = sample_powers(step[None], gamma.T, cells - 1)  # (m, cells, k): e^{F jh} Γ_i
-    with np.errstate(over="ignore", invalid="ignore"):
-        settled = expm(F * horizon)
-    d = pf - settled @ p0
+    d = pf - expm(F * horizon) @ p0
     if not (np.all(np.isfinite(g)) and np.all(np.isfinite(d))):
         return None
     G = g.transpose(1, 0, 2).reshape(cells * m, k)  # row (j, i)
@@ -271,14 +320,15 @@ def _separate(F, beta, p0, pf, umin, umax):
                   format="csr")
     try:
         res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(2 * count),
-                      bounds=[(-1.0, 1.0)] * k + [(None, None)] * count, method="highs")
+                      bounds=[(-1.0, 1.0)] * k + [(None, None)] * count, method="highs",
+                      options={"time_limit": _LP_SECONDS})
     except ValueError:
         return None
-    if res.x is None or not -res.fun > 0:
+    if res.status != 0 or res.x is None or not -res.fun > 0:
         return None
     c = res.x[:k]
     for samples in _VERIFY_SAMPLES:
-        verdict = _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples)
+        verdict = _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors)
         if verdict is None:
             return None
         if verdict[0] > 0:
@@ -286,12 +336,14 @@ def _separate(F, beta, p0, pf, umin, umax):
     return None
 
 
-def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples):
+def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors):
     """A lower bound on ``min_T f(T)`` for the direction ``c`` (see
     :func:`separation_reason`) with the size of its terms, or None when it cannot be bounded.
 
-    Returns ``(gap, size)``: ``gap > 0`` proves the separation (it is set to ``-1`` when the
-    bound is below :data:`_SEPARATION_ROOM` of ``size``)."""
+    ``errors`` bounds how far the exact subspace's ``F``, ``β`` (per input), ``p0`` and ``pf``
+    are from the computed ones; their effect on ``f`` is subtracted.  Returns
+    ``(gap, size)``: ``gap > 0`` proves the separation (it is set to ``-1`` when the bound is
+    below :data:`_SEPARATION_ROOM` of ``size``)."""
     from scipy.linalg import expm, solve_continuous_lyapunov
 
     from .pontryagin import sample_powers
@@ -329,7 +381,8 @@ def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples):
     target = float(c @ pf)
     inside = target - drift[:-1] - wander - upper[:-1] - gain
     # beyond the horizon: y' = Fᵀ y with V = yᵀ P y, F P + P Fᵀ = −I: V' = yᵀ(F P + P Fᵀ)y ≤
-    # μ |y|² with μ < 0 verified, so |y(s)| ≤ sqrt(κ) |y(0)| e^{μ s / (2 λmax)}
+    # μ |y|² with μ < 0 verified, so |y(s)| ≤ κ |y(0)| e^{−ν s}, κ = sqrt(λmax/λmin),
+    # ν = −μ / (2 λmax)
     try:
         P = solve_continuous_lyapunov(F, -np.eye(len(F)))
     except (ValueError, np.linalg.LinAlgError):
@@ -340,14 +393,26 @@ def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples):
     if not (eig_P[0] > 0 and mu < 0):
         return None
     kappa = float(np.sqrt(eig_P[-1] / eig_P[0]))
+    decay = -mu / (2 * eig_P[-1])
     last = float(size_r[-1])
     tail_drift = kappa * last * float(np.linalg.norm(p0))
-    tail_integral = kappa * last * float(reach @ np.linalg.norm(beta, axis=0)) * (
-        2 * eig_P[-1] / -mu)
+    tail_integral = kappa * last * float(reach @ np.linalg.norm(beta, axis=0)) / decay
     beyond = target - tail_drift - upper[-1] - tail_integral
-    gap = float(min(np.min(inside), beyond))
+    # the exact subspace: F + ΔF decays at ν_e = ν − κ‖ΔF‖ (Gronwall), ‖e^{(F+ΔF)t} − e^{Ft}‖
+    # ≤ κ² ‖ΔF‖ t e^{−ν_e t}: the effect on f of ΔF, Δβ, Δp0, Δpf, for every T
+    exact_decay = decay - kappa * errors["F"]
+    if not exact_decay > 0.5 * decay:
+        return None
+    norm_c = float(np.linalg.norm(c))
+    moved = norm_c * (
+        errors["pf"] + kappa * errors["p0"]
+        + float(np.linalg.norm(p0)) * kappa ** 2 * errors["F"] / (np.e * exact_decay)
+        + float(reach @ (kappa * errors["beta"] / exact_decay
+                         + np.linalg.norm(beta, axis=0) * kappa ** 2 * errors["F"]
+                         / exact_decay ** 2)))
+    gap = float(min(np.min(inside), beyond)) - moved
     size = abs(target) + float(np.max(np.abs(drift))) + float(
-        np.sum(np.abs(linear)) + np.sum(interp)) + tail_drift + tail_integral
+        np.sum(np.abs(linear)) + np.sum(interp)) + tail_drift + tail_integral + moved
     if not np.isfinite(gap):
         return None
     if gap <= _SEPARATION_ROOM * size:
