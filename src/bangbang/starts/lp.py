@@ -134,6 +134,15 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         # target may be reachable only in a window below `upper`, which doubling never sees;
         # scan up to it from a thousandth of it, and bracket the first reachable horizon
         scanned = []
+        # the scan reaches up to the slowest damped time constant too (×4, at most 64× the
+        # first horizon): with no rigid floor `upper` is 1 s, and the fuzz's overdamped and
+        # stable targets built at 0.4-8 s (seeds 41, 47, 212, …) were reachable only in
+        # windows above it, which doubling from 1 s stepped over
+        rates = np.abs(np.linalg.eigvals(problem.dynamics.A))
+        rates = rates[rates > 1e-6 * max(1.0, problem.dynamics.fastest_rate)]
+        if len(rates):
+            upper = max(upper, min(4.0 / float(np.min(rates)), 64.0 * upper))
+        top_reaches = distance(upper) <= _LP_REACHED
         for trial in upper * _SCAN_FACTOR ** np.arange(-_SCAN_STEPS, 0):
             if trial <= lower:
                 continue
@@ -146,7 +155,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             # step (the fuzz: ±5 % around the constructing control's time, one-signed bounds):
             # minimise ε(T) between the neighbours of the scan's deepest local minima
             reached = _window(distance, [*scanned, (upper, distance(upper))])
-            if reached is not None:
+            if reached is not None and (not top_reaches or reached < upper):
                 upper = reached
         below = [(t, g) for t, g in scanned if t < upper]
         if below:
