@@ -289,6 +289,7 @@ def test_designs_command_table6(capsys, tmp_path):
     assert code == 0 and "N = 2" in out and (tmp_path / "f9.png").exists()
 
 
+@pytest.mark.slow  # 8 s: nine hub designs; `designs` itself runs in the test above it
 def test_designs_command_says_where_a_sequence_stopped(capsys):
     # L = 4: the N = 9 design is not certified (a known limit), so N = 10 is never attempted
     code, out, _ = run(capsys, "designs", "hub-appendages", "--param", "L=4", "--modes", "10")

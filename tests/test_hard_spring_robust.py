@@ -52,6 +52,7 @@ def test_the_augmented_problem_is_well_posed(robust_problem):
     assert record.unattainable == {}
 
 
+@pytest.mark.slow  # 12 s on this machine: the k1,k2-robust design, 9 switches on 8 states
 def test_robust_design_is_certified(design):
     assert design.success, design.message
     assert design.certificate.scope == "local"
@@ -62,6 +63,7 @@ def test_robust_design_is_certified(design):
     assert design.final_time == pytest.approx(FINAL_TIME, abs=1e-9)
 
 
+@pytest.mark.slow  # the same design as above (its module fixture)
 def test_robust_design_is_insensitive_to_k1_and_k2_to_first_order(design):
     # central differences of the re-simulated final state: O(δ²) for the robust design, so
     # the ratio of the residuals at δ and δ/2 is about 4 (first order would give 2)

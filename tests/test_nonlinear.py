@@ -92,13 +92,23 @@ def test_problem_file_gives_the_builtin_answer(capsys, nominal):
 
 
 def test_costates_satisfy_the_adjoint_equation(nominal):
-    """λ from Φ^{-T} λ0 against a direct integration of λ' = -(∂f/∂x)ᵀ λ along x(t)."""
+    """λ from Φ^{-T} λ0 against a direct integration of x' = f(x, u), λ' = -(∂f/∂x)ᵀ λ
+    together on the first arc, from x0 and λ0 (the state integrated here too, not read
+    from the solution: 8 s before, when each right-hand side asked the solution for x(s))."""
     dyn = nominal.problem.dynamics
+    n = len(nominal.problem.x0)
+    u = float(nominal.levels[0])
     t = np.linspace(0, nominal.switch_times[0], 5)
     lam = nominal.costate(t)
-    run = solve_ivp(lambda s, y: -dyn.jacobian(nominal.state(s), 1.0).T @ y,
-                    (0, t[-1]), nominal.costate0, rtol=1e-11, atol=1e-12, t_eval=t)
-    np.testing.assert_allclose(run.y.T, lam, atol=1e-8)
+
+    def joint(_s, y):
+        x, costate = y[:n], y[n:]
+        return np.concatenate([dyn.rhs(x, u), -dyn.jacobian(x, u).T @ costate])
+
+    run = solve_ivp(joint, (0, t[-1]), np.concatenate([nominal.problem.x0, nominal.costate0]),
+                    method="DOP853", rtol=1e-12, atol=1e-13, t_eval=t)
+    np.testing.assert_allclose(run.y[n:].T, lam, atol=1e-8)
+    np.testing.assert_allclose(run.y[:n].T, nominal.state(t), atol=1e-8)
     assert np.max(np.abs(nominal.switching_function(nominal.switch_times))) < 1e-9
 
 
