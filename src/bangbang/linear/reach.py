@@ -208,7 +208,7 @@ def _prove_part(A, B, x0, xf, umin, umax, part):
     if reduced is None:
         return None
     Z, F, subspace, drift_error = reduced
-    eps = np.finfo(float).eps
+    eps = float(np.finfo(float).eps)
     beta = Z.T @ B
     if part == "damped":
         p0, pf = Z.T @ x0, Z.T @ xf
@@ -257,7 +257,7 @@ def _invariant_part(A: np.ndarray, part: str):
         return None
     if k == 0:
         return None
-    eps = np.finfo(float).eps
+    eps = float(np.finfo(float).eps)
     G = Z.T @ A.T @ Z - T  # the Schur form's residual (and Z's departure from orthogonality)
     slack = 8 * n * eps * float(np.linalg.norm(A))
     g11 = float(np.linalg.norm(G[:k, :k])) + slack
