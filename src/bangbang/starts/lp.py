@@ -583,8 +583,13 @@ def reach_matrix(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray,
     # ("e^(A T) overflows there"): numpy's warnings would only repeat that on stderr
     with np.errstate(over="ignore", invalid="ignore"):
         if problem.inputs == 1:
-            gamma = dyn.arc_maps(np.ones(len(steps)), steps)[:, :n, n]
-            G = np.einsum("kab,kb->ak", dyn.transitions(horizon - edges[1:]), gamma)
+            # a refined grid has a few distinct widths: one arc map per width; and
+            # e^{A(T − t_{j+1})} is the product of the later cells' e^{AΔ}, made by a
+            # suffix scan in log2(cells) batched products (scipy's expm, a Python loop over
+            # slices, took 25 of the 33 s the c = 100 two-mass spring spent in this start)
+            widths, which = np.unique(steps, return_inverse=True)
+            maps = dyn.arc_maps(np.ones(len(widths)), widths)[which]
+            G = np.einsum("kab,kb->ak", _later_transitions(maps[:, :n, :n]), maps[:, :n, n])
         else:
             G = _reach_columns(dyn, horizon, edges)
         free_end = dyn.transitions([horizon])[0] @ problem.x0
@@ -592,6 +597,21 @@ def reach_matrix(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray,
         return G, problem.xf - free_end
     C = problem.target.matrix
     return C @ G, problem.target.offset - C @ free_end
+
+
+def _later_transitions(factors: np.ndarray) -> np.ndarray:
+    """``S_k = F_{k+1} F_{k+2} ⋯ F_{K-1}`` (``S_{K-1} = I``) for a stack of commuting
+    factors ``F_k = e^{AΔ_k}``: a suffix scan of ``log2 K`` batched products."""
+    count, n = factors.shape[0], factors.shape[1]
+    suffix = np.empty_like(factors)
+    suffix[:-1] = factors[1:]
+    suffix[-1] = np.eye(n)
+    shift = 1
+    while shift < count:
+        # suffix[k] holds F_{k+1} ⋯ F_{k+shift}: extend it by the next `shift` factors
+        suffix[:-shift] = suffix[:-shift] @ suffix[shift:]
+        shift *= 2
+    return suffix
 
 
 def _reach_columns(dyn, horizon: float, edges: np.ndarray) -> np.ndarray:
