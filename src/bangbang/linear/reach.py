@@ -184,15 +184,14 @@ def separation_reason(problem: TimeOptimalProblem) -> str | None:
             found = _prove_part(A, B, x0, xf, umin, umax, part)
         if found is None:
             continue
-        distance, F = found
-        rates = ", ".join(sorted({f"{abs(r):.3g}" for r in np.linalg.eigvals(F).real},
-                                key=float)[:4])
+        distance, modes = found
+        rates = ", ".join(sorted({f"{abs(r):.3g}" for r in modes.real}, key=float)[:4])
         if part == "damped":
-            what = (f"its part in the {len(F)} damped mode(s) (decay rates {rates} 1/s) stays "
+            what = (f"its part in the {len(modes)} damped mode(s) (decay rates {rates} 1/s) stays "
                     f"at least {distance:.3g} away from every state the control can reach")
             hint = "raise the control bound, or move the target"
         else:
-            what = (f"the {len(F)} unstable mode(s) (growth rates {rates} 1/s) cannot be "
+            what = (f"the {len(modes)} unstable mode(s) (growth rates {rates} 1/s) cannot be "
                     f"held against their growth from the start: they stay at least "
                     f"{distance:.3g} off")
             hint = "raise the control bound, or move the start"
@@ -202,8 +201,9 @@ def separation_reason(problem: TimeOptimalProblem) -> str | None:
 
 
 def _prove_part(A, B, x0, xf, umin, umax, part):
-    """``(distance, F)`` when a direction in the ``part`` ("damped" or "unstable") is verified
-    to separate the target, else None (``F`` in 1/s, for the message)."""
+    """``(distance, eigenvalues of F)`` when a direction in the ``part`` ("damped" or
+    "unstable") is verified to separate the target, else None (the eigenvalues in 1/s, for
+    the message)."""
     reduced = _invariant_part(A, part)
     if reduced is None:
         return None
@@ -225,16 +225,15 @@ def _prove_part(A, B, x0, xf, umin, umax, part):
         "pf": (subspace + rounding) * float(np.linalg.norm(end)),
     }
     # in time units of the part's slowest rate: the LP and the samples see F of unit decay
-    rate = float(-np.max(np.linalg.eigvals(F).real))
-    if not (np.isfinite(rate) and rate > 0):
-        return None
+    modes = np.linalg.eigvals(F)
+    rate = float(-np.max(modes.real))  # > 0: checked by _invariant_part
     scaled = {"F": errors["F"] / rate, "beta": errors["beta"] / rate, "p0": errors["p0"],
               "pf": errors["pf"]}
     found = _separate(F / rate, beta / rate, p0, pf, umin, umax, scaled)
     if found is None:
         return None
     gap, c = found
-    return gap / max(float(np.max(np.abs(c))), 1e-300), F
+    return gap / max(float(np.max(np.abs(c))), 1e-300), modes
 
 
 def _invariant_part(A: np.ndarray, part: str):
@@ -281,11 +280,6 @@ def _invariant_part(A: np.ndarray, part: str):
     return Z[:, :k], F, subspace, drift_error
 
 
-def _support(sigma: np.ndarray, umin: np.ndarray, umax: np.ndarray) -> np.ndarray:
-    """``H(σ) = Σᵢ max(uminᵢ σᵢ, umaxᵢ σᵢ)`` along the last axis."""
-    return np.maximum(sigma * umin, sigma * umax).sum(axis=-1)
-
-
 def _separate(F, beta, p0, pf, umin, umax, errors):
     """``(gap, c)`` for a verified separating direction ``c``, or None (``F`` of unit decay)."""
     from scipy.linalg import expm
@@ -327,24 +321,45 @@ def _separate(F, beta, p0, pf, umin, umax, errors):
     if res.status != 0 or res.x is None or not -res.fun > 0:
         return None
     c = res.x[:k]
+    decay = _decay_bound(F)
+    if decay is None:
+        return None
     for samples in _VERIFY_SAMPLES:
-        verdict = _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors)
-        if verdict is None:
+        gap = _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors, decay)
+        if gap is None:
             return None
-        if verdict[0] > 0:
-            return verdict[0], c
+        if gap > 0:
+            return gap, c
     return None
 
 
-def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors):
+def _decay_bound(F):
+    """``(κ, ν)`` with ``‖e^{Ft}‖ ≤ κ e^{−νt}`` for ``t ≥ 0``, from ``V = yᵀPy``,
+    ``FP + PFᵀ = −I``: ``V' = yᵀ(FP + PFᵀ)y ≤ μ|y|²`` with ``μ < 0`` verified on the computed
+    ``P``, so ``κ = sqrt(λmax/λmin)`` and ``ν = −μ/(2 λmax)``; None when not verified."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    try:
+        P = solve_continuous_lyapunov(F, -np.eye(len(F)))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    P = 0.5 * (P + P.T)
+    eig_P = np.linalg.eigvalsh(P)
+    mu = float(np.max(np.linalg.eigvalsh(F @ P + P @ F.T)))
+    if not (eig_P[0] > 0 and mu < 0):
+        return None
+    return float(np.sqrt(eig_P[-1] / eig_P[0])), -mu / (2 * eig_P[-1])
+
+
+def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors, decay):
     """A lower bound on ``min_T f(T)`` for the direction ``c`` (see
-    :func:`separation_reason`) with the size of its terms, or None when it cannot be bounded.
+    :func:`separation_reason`), or None when it cannot be bounded.
 
     ``errors`` bounds how far the exact subspace's ``F``, ``β`` (per input), ``p0`` and ``pf``
-    are from the computed ones; their effect on ``f`` is subtracted.  Returns
-    ``(gap, size)``: ``gap > 0`` proves the separation (it is set to ``-1`` when the bound is
-    below :data:`_SEPARATION_ROOM` of ``size``)."""
-    from scipy.linalg import expm, solve_continuous_lyapunov
+    are from the computed ones; their effect on ``f`` is subtracted.  ``decay`` is
+    :func:`_decay_bound` of ``F``.  A positive value proves the separation; it is ``-1`` when
+    the bound is below :data:`_SEPARATION_ROOM` of the sizes of its terms."""
+    from scipy.linalg import expm
 
     from .pontryagin import sample_powers
 
@@ -380,20 +395,8 @@ def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors):
     wander = h * spread * size_r[:-1] * float(np.linalg.norm(F @ p0))
     target = float(c @ pf)
     inside = target - drift[:-1] - wander - upper[:-1] - gain
-    # beyond the horizon: y' = Fᵀ y with V = yᵀ P y, F P + P Fᵀ = −I: V' = yᵀ(F P + P Fᵀ)y ≤
-    # μ |y|² with μ < 0 verified, so |y(s)| ≤ κ |y(0)| e^{−ν s}, κ = sqrt(λmax/λmin),
-    # ν = −μ / (2 λmax)
-    try:
-        P = solve_continuous_lyapunov(F, -np.eye(len(F)))
-    except (ValueError, np.linalg.LinAlgError):
-        return None
-    P = 0.5 * (P + P.T)
-    eig_P = np.linalg.eigvalsh(P)
-    mu = float(np.max(np.linalg.eigvalsh(F @ P + P @ F.T)))
-    if not (eig_P[0] > 0 and mu < 0):
-        return None
-    kappa = float(np.sqrt(eig_P[-1] / eig_P[0]))
-    decay = -mu / (2 * eig_P[-1])
+    # beyond the horizon: the rows decay as |y(s)| ≤ κ |y(0)| e^{−ν s} (_decay_bound)
+    kappa, decay = decay
     last = float(size_r[-1])
     tail_drift = kappa * last * float(np.linalg.norm(p0))
     tail_integral = kappa * last * float(reach @ np.linalg.norm(beta, axis=0)) / decay
@@ -415,6 +418,4 @@ def _verified_gap(F, beta, p0, pf, umin, umax, c, horizon, samples, errors):
         np.sum(np.abs(linear)) + np.sum(interp)) + tail_drift + tail_integral + moved
     if not np.isfinite(gap):
         return None
-    if gap <= _SEPARATION_ROOM * size:
-        return (-1.0, size)
-    return (gap, size)
+    return gap if gap > _SEPARATION_ROOM * size else -1.0

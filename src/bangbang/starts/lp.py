@@ -129,6 +129,8 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
 
     short = []  # horizons found too short, with their distances (for the secant)
     lower, upper = floor, 2 * floor if rigid is not None else 1.0
+    eigenvalues = np.linalg.eigvals(problem.dynamics.A)
+    trusted = 1e-6 * max(1.0, problem.dynamics.fastest_rate)
     if simple and not held_at_rest(problem) and distance(upper) > _LP_REACHED:
         # the reachable sets need not grow with T (a moving start, one-signed bounds): the
         # target may be reachable only in a window below `upper`, which doubling never sees;
@@ -138,8 +140,8 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         # first horizon): with no rigid floor `upper` is 1 s, and the fuzz's overdamped and
         # stable targets built at 0.4-8 s (seeds 41, 47, 212, …) were reachable only in
         # windows above it, which doubling from 1 s stepped over
-        rates = np.abs(np.linalg.eigvals(problem.dynamics.A))
-        rates = rates[rates > 1e-6 * max(1.0, problem.dynamics.fastest_rate)]
+        rates = np.abs(eigenvalues)
+        rates = rates[rates > trusted]
         if len(rates):
             upper = max(upper, min(4.0 / float(np.min(rates)), 64.0 * upper))
         top_reaches = distance(upper) <= _LP_REACHED
@@ -166,19 +168,16 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
     # unstable mode and nested reachable sets, no horizon reaching up to the last one that
     # can be computed (e^{AT} overflows next) is the LP's evidence that none does
     def beyond(horizon: float, why: str) -> NoHorizon | None:
-        unstable = np.max(np.linalg.eigvals(problem.dynamics.A).real) > 1e-6 * max(
-            1.0, problem.dynamics.fastest_rate)
+        unstable = np.max(eigenvalues.real) > trusted
         if simple and unstable and held_at_rest(problem):
             return NoHorizon(f"no horizon up to {horizon:.3g} s reaches the target on a "
                              f"{cells}-cell grid{why}, and the reachable sets grow with time "
                              "here (a start or target held at rest)", horizon)
         return None
 
-    rates = np.linalg.eigvals(problem.dynamics.A).real
     settled = np.inf
-    if simple and held_at_rest(problem) and np.max(rates) < -1e-6 * max(
-            1.0, problem.dynamics.fastest_rate):
-        settled = 40.0 / float(-np.max(rates))
+    if simple and held_at_rest(problem) and np.max(eigenvalues.real) < -trusted:
+        settled = 40.0 / float(-np.max(eigenvalues.real))
     while True:
         try:
             gap = distance(upper)
