@@ -16,6 +16,42 @@ __all__ = ["NonlinearPontryagin", "SymbolicDynamics"]
 #: certificate see integration errors well below their own thresholds.
 RTOL, ATOL = 1e-12, 1e-13
 
+#: Most states for which the arcs compile ``J Φ`` as scalar code (see ``_fast_field``).
+_COMPILED_PRODUCT = 4
+
+#: Steps an arc may take (``ode``'s default of 500 is too few for the tolerances above).
+_MAX_STEPS = 1_000_000
+
+
+def _dop853(field: Callable, y0: np.ndarray, duration: float) -> np.ndarray:
+    """``y(duration)`` by Hairer's DOP853 (``scipy.integrate.ode``), the same method and
+    tolerances as ``solve_ivp(method="DOP853")``, whose Python stepping cost 21 µs a field
+    evaluation against about 1 µs here: the arcs without dense output, which Newton and the
+    second-order check take by the hundred, are three to six times faster.
+
+    Raises
+    ------
+    IntegrationError
+        When the step size collapses (a trajectory that blows up or a non-finite field)
+        or the step limit is reached.
+    """
+    import warnings
+
+    from scipy.integrate import ode
+
+    solver = ode(field).set_integrator("dop853", rtol=RTOL, atol=ATOL, nsteps=_MAX_STEPS)
+    solver.set_initial_value(y0, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # its failure message, raised below
+        y = solver.integrate(duration)
+    if not solver.successful():
+        reason = {-2: "the step limit was reached", -3: "the step size became too small",
+                  -4: "the problem is probably stiff"}.get(solver.get_return_code(),
+                                                           "the input was inconsistent")
+        raise IntegrationError(f"integration of an arc failed at t = {solver.t:.6g} of "
+                               f"{duration:.6g}: {reason} (the trajectory probably blows up)")
+    return np.array(y, dtype=float)
+
 
 class SymbolicDynamics:
     """Compiled vector field, Jacobian, input field and Lie bracket of a :class:`NonlinearModel`.
@@ -28,12 +64,16 @@ class SymbolicDynamics:
     is_linear = False
 
     def __init__(self, n: int, f: Callable, fj: Callable, b: Callable, bracket: Callable,
-                 inputs: int = 1):
+                 inputs: int = 1, symbolic: tuple | None = None):
         """From compiled functions of list-valued arguments (see :meth:`from_expressions`):
-        ``f(x, u)``, ``fj(x, u) -> (f, ∂f/∂x)``, ``b(x)`` and ``[a, b](x)``."""
+        ``f(x, u)``, ``fj(x, u) -> (f, ∂f/∂x)``, ``b(x)`` and ``[a, b](x)``; ``symbolic``,
+        when given, is ``(x, u, rhs, ∂rhs/∂x)`` in sympy terms, from which the arcs compile
+        a faster scalar field on first use (see :meth:`_fast_field`)."""
         self.n = int(n)
         self.inputs = int(inputs)
         self._f, self._fj, self._b, self._bracket = f, fj, b, bracket
+        self._symbolic = symbolic
+        self._fast: dict[bool, Callable | None] = {}
 
     @classmethod
     def from_expressions(cls, x, u, expressions) -> SymbolicDynamics:
@@ -57,6 +97,7 @@ class SymbolicDynamics:
             sympy.lambdify([x, u], [rhs, jac.tolist()], modules="numpy", cse=True),
             sympy.lambdify([x], inputs, modules="numpy", cse=True),
             sympy.lambdify([x], list(bracket), modules="numpy", cse=True),
+            symbolic=(list(x), u, rhs, jac),
         )
 
     @classmethod
@@ -81,6 +122,7 @@ class SymbolicDynamics:
             sympy.lambdify([x], matrix, modules="numpy", cse=True),
             sympy.lambdify([x], brackets, modules="numpy", cse=True),
             inputs=len(controls),
+            symbolic=(list(x), controls, rhs, jac),
         )
 
     def _level(self, u):
@@ -198,27 +240,87 @@ class SymbolicDynamics:
                          for c in columns], axis=-1)
 
     # -- arcs ----------------------------------------------------------------------------------
-    def _arc(self, x, level, duration, with_stm: bool, dense: bool = False):
-        from scipy.integrate import solve_ivp
+    def _fast_field(self, with_stm: bool) -> Callable | None:
+        """``(y, u) -> y'`` compiled with Python's ``math`` on scalars (None: no symbolic form).
 
+        The arcs evaluate the field thousands of times per solve, and numpy's per-call cost on
+        arrays of three or four entries was most of it (26 µs against 6 µs a call for the F-8
+        aircraft's state and transition matrix).  Up to four states the product ``J Φ`` is
+        compiled too; beyond, its ``n³`` terms compile slowly and run slower than one matrix
+        product, so only ``f`` and ``J`` are.  Compiled on first use: a model built and never
+        integrated pays nothing.
+        """
+        if with_stm in self._fast:
+            return self._fast[with_stm]
+        fast = None
+        if self._symbolic is not None:
+            import sympy
+
+            x, u, rhs, jac = self._symbolic
+            n = self.n
+            if not with_stm:
+                field = sympy.lambdify([x, u], rhs, modules="math", cse=True)
+
+                def fast(y, level):
+                    return np.array(field(y.tolist(), level), dtype=float)
+            elif n <= _COMPILED_PRODUCT:
+                stm = sympy.Matrix(n, n, [sympy.Dummy() for _ in range(n * n)])
+                flow = sympy.lambdify([x, list(stm), u], list(rhs) + list(jac * stm),
+                                      modules="math", cse=True)
+
+                def fast(y, level):
+                    values = y.tolist()
+                    return np.array(flow(values[:n], values[n:], level), dtype=float)
+            else:
+                pieces = sympy.lambdify([x, u], list(rhs) + list(jac), modules="math",
+                                        cse=True)
+
+                def fast(y, level):
+                    out = np.array(pieces(y[:n].tolist(), level), dtype=float)
+                    product = out[n:].reshape(n, n) @ y[n:].reshape(n, n)
+                    return np.concatenate((out[:n], product.ravel()))
+        self._fast[with_stm] = fast
+        return fast
+
+    def _field(self, level, with_stm: bool) -> Callable:
+        """The arc's right-hand side ``(t, y) -> y'`` (``y = [x; vec Φ]`` with ``with_stm``)."""
         n = self.n
-        if with_stm:
-            def fun(t, y):
+
+        def generic(y):
+            if with_stm:
                 f, J = self._fj(list(y[:n]), level)
                 stm = np.asarray(J, dtype=float) @ y[n:].reshape(n, n)
                 return np.concatenate([np.asarray(f, dtype=float), stm.ravel()])
-            y0 = np.concatenate([x, np.eye(n).ravel()])
-        else:
-            def fun(t, y):
-                return np.asarray(self._f(list(y), level), dtype=float)
-            y0 = np.asarray(x, dtype=float)
+            return np.asarray(self._f(list(y), level), dtype=float)
+
+        fast = self._fast_field(with_stm)
+        if fast is None:
+            return lambda t, y: generic(y)
+
+        def field(t, y):
+            try:
+                return fast(y, level)
+            except (ArithmeticError, ValueError, TypeError):
+                # math raises where numpy returns inf or nan (exp(1000), log(-1), a power
+                # that is complex): numpy's values, which the integrator then judges
+                return generic(y)
+        return field
+
+    def _arc(self, x, level, duration, with_stm: bool, dense: bool = False):
+        n = self.n
+        y0 = np.concatenate([x, np.eye(n).ravel()]) if with_stm else np.asarray(x, dtype=float)
         if duration == 0:
             return y0, None
-        run = solve_ivp(fun, (0.0, float(duration)), y0, method="DOP853", rtol=RTOL,
-                        atol=ATOL, dense_output=dense)
-        if not run.success:
-            raise IntegrationError(f"integration of an arc failed: {run.message}")
-        return run.y[:, -1], run.sol
+        field = self._field(level, with_stm)
+        if dense:  # the certificate's and the plots' samples: solve_ivp's dense output
+            from scipy.integrate import solve_ivp
+
+            run = solve_ivp(field, (0.0, float(duration)), y0, method="DOP853", rtol=RTOL,
+                            atol=ATOL, dense_output=True)
+            if not run.success:
+                raise IntegrationError(f"integration of an arc failed: {run.message}")
+            return run.y[:, -1], run.sol
+        return _dop853(field, y0, float(duration)), None
 
     def propagate(self, x0, levels, durations):
         """States at the arc boundaries (and no maps: the arcs are not affine)."""
