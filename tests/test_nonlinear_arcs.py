@@ -84,3 +84,18 @@ def test_a_trajectory_that_blows_up_is_an_integration_error():
     dyn = SymbolicDynamics.from_expressions([x], U, [x**2 + U])
     with pytest.raises(IntegrationError, match="step size became too small"):
         dyn._arc(np.array([1.0]), 0.0, 2.0, False)
+
+
+@pytest.mark.parametrize("with_stm", [False, True])
+def test_a_restricted_systems_field_equals_its_projection(with_stm):
+    """The robust hard spring lives on an invariant subspace ``z = z0 + V ξ``: the compiled
+    field ``Vᵀ f(z)``, ``(VᵀJV) Φ`` equals the numpy projection the solver used before."""
+    dyn = bangbang.robustify(bangbang.models.get("hard-spring").problem(), "k1").dynamics
+    n = dyn.n
+    y = np.random.default_rng(1).normal(size=n + n * n if with_stm else n) * 0.3
+    fast = dyn._field(-1.0, with_stm)(0.0, y)
+    f, J = dyn._fj(list(y[:n]), -1.0)
+    expected = np.asarray(f, dtype=float)
+    if with_stm:
+        expected = np.concatenate([expected, (np.asarray(J) @ y[n:].reshape(n, n)).ravel()])
+    np.testing.assert_allclose(fast, expected, rtol=1e-12, atol=1e-13)

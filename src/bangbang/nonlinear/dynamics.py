@@ -64,15 +64,18 @@ class SymbolicDynamics:
     is_linear = False
 
     def __init__(self, n: int, f: Callable, fj: Callable, b: Callable, bracket: Callable,
-                 inputs: int = 1, symbolic: tuple | None = None):
+                 inputs: int = 1, symbolic: tuple | None = None,
+                 restriction: tuple | None = None):
         """From compiled functions of list-valued arguments (see :meth:`from_expressions`):
         ``f(x, u)``, ``fj(x, u) -> (f, ∂f/∂x)``, ``b(x)`` and ``[a, b](x)``; ``symbolic``,
-        when given, is ``(x, u, rhs, ∂rhs/∂x)`` in sympy terms, from which the arcs compile
-        a faster scalar field on first use (see :meth:`_fast_field`)."""
+        when given, is ``(z, u, rhs, ∂rhs/∂z)`` in sympy terms, from which the arcs compile
+        a faster scalar field on first use (see :meth:`_fast_field`), and ``restriction``
+        ``(V, z0)`` says that this system's state is ``ξ`` in ``z = z0 + V ξ``."""
         self.n = int(n)
         self.inputs = int(inputs)
         self._f, self._fj, self._b, self._bracket = f, fj, b, bracket
         self._symbolic = symbolic
+        self._restriction = restriction
         self._fast: dict[bool, Callable | None] = {}
 
     @classmethod
@@ -212,9 +215,19 @@ class SymbolicDynamics:
                 return [[project(ab), [project(pair) for pair in pairs]]
                         for ab, pairs in base._bracket(lift(xi))]
 
-            return SymbolicDynamics(V.shape[1], f, fj, b, bracket, inputs=self.inputs)
+            return SymbolicDynamics(V.shape[1], f, fj, b, bracket, inputs=self.inputs,
+                                    symbolic=self._symbolic,
+                                    restriction=self._composed(V, z0))
         return SymbolicDynamics(V.shape[1], f, fj, lambda xi: project(base._b(lift(xi))),
-                                lambda xi: project(base._bracket(lift(xi))))
+                                lambda xi: project(base._bracket(lift(xi))),
+                                symbolic=self._symbolic, restriction=self._composed(V, z0))
+
+    def _composed(self, basis: np.ndarray, offset: np.ndarray) -> tuple:
+        """``(V, z0)`` of the symbolic state for ``x = offset + basis ξ`` of this one."""
+        if self._restriction is None:
+            return basis, offset
+        V, z0 = self._restriction
+        return V @ basis, z0 + V @ offset
 
     # -- numeric pieces ------------------------------------------------------------------------
     def rhs(self, x, u) -> np.ndarray:
@@ -253,7 +266,9 @@ class SymbolicDynamics:
         if with_stm in self._fast:
             return self._fast[with_stm]
         fast = None
-        if self._symbolic is not None:
+        if self._symbolic is not None and self._restriction is not None:
+            fast = self._restricted_field(with_stm)
+        elif self._symbolic is not None:
             import sympy
 
             x, u, rhs, jac = self._symbolic
@@ -281,6 +296,30 @@ class SymbolicDynamics:
                     return np.concatenate((out[:n], product.ravel()))
         self._fast[with_stm] = fast
         return fast
+
+    def _restricted_field(self, with_stm: bool) -> Callable:
+        """The scalar field of a restricted system: ``ξ' = Vᵀ f(z0 + V ξ)`` and
+        ``(VᵀJV) Φ`` (the robust designs' invariant subspace: 120 µs a call through the
+        numpy-compiled field, 20 µs here)."""
+        import sympy
+
+        assert self._symbolic is not None and self._restriction is not None
+        x, u, rhs, jac = self._symbolic
+        V, z0 = (np.asarray(a, dtype=float) for a in self._restriction)
+        size, n = V.shape
+        if not with_stm:
+            field = sympy.lambdify([x, u], rhs, modules="math", cse=True)
+
+            def fast(y, level):
+                return V.T @ np.array(field((V @ y + z0).tolist(), level), dtype=float)
+            return fast
+        pieces = sympy.lambdify([x, u], list(rhs) + list(jac), modules="math", cse=True)
+
+        def fast_stm(y, level):
+            out = np.array(pieces((V @ y[:n] + z0).tolist(), level), dtype=float)
+            J = V.T @ out[size:].reshape(size, size) @ V
+            return np.concatenate((V.T @ out[:size], (J @ y[n:].reshape(n, n)).ravel()))
+        return fast_stm
 
     def _field(self, level, with_stm: bool) -> Callable:
         """The arc's right-hand side ``(t, y) -> y'`` (``y = [x; vec Φ]`` with ``with_stm``)."""

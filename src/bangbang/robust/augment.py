@@ -414,7 +414,8 @@ def _restricted(symbols, u, rhs, basis: np.ndarray, offset: np.ndarray) -> Symbo
         return project(values), (V.T @ np.asarray(J, dtype=float) @ V).tolist()
 
     return SymbolicDynamics(V.shape[1], f, fj, lambda xi: project(b_z(lift(xi))),
-                            lambda xi: project(bracket_z(lift(xi))))
+                            lambda xi: project(bracket_z(lift(xi))),
+                            symbolic=(list(symbols), u, exprs, jac), restriction=(V, z0))
 
 
 def _record(names, order, n, size, rank, labels, unattainable, how: str = "") -> RobustRecord:
