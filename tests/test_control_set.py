@@ -103,13 +103,15 @@ def _f8_rhs(t, x, u):
 
 
 def _f8_simulate(durations, first=F8_XI):
-    """x(tf) of alternating arcs from x0, by an implicit Runge–Kutta method (Radau)."""
-    from scipy.integrate import solve_ivp
+    """x(tf) of alternating arcs from x0, by LSODA's multistep methods (odeint, ODEPACK's
+    Fortran: no code in common with the solver's DOP853; solve_ivp's Radau took 2.2 s and
+    agreed with it to 1e-11 here)."""
+    from scipy.integrate import odeint
 
     x = np.array([0.4655, 0.0, 0.0])
     for k, duration in enumerate(durations):
-        x = solve_ivp(_f8_rhs, (0, duration), x, args=(first * (-1) ** k,), method="Radau",
-                      rtol=1e-12, atol=1e-14).y[:, -1]
+        x = odeint(_f8_rhs, x, [0.0, duration], args=(first * (-1) ** k,), tfirst=True,
+                   rtol=1e-12, atol=1e-14, mxstep=100_000)[-1]
     return x
 
 
@@ -125,14 +127,20 @@ def _check_f8(sol):
     assert second is not None and second["passed"] and second["min_eigenvalue"] > 0
 
 
-def test_f8_aircraft_from_the_published_arcs():
-    """Shooting from Sager's published arcs converges (combined state and co-state BVP: 5
-    switches for 3 states), certified, second-order conditions pass; Kaya & Noakes' arcs
-    miss the target by 1.6e-3 when re-simulated, so their T = 5.74217 is not converged."""
+@pytest.fixture(scope="module")
+def f8_from_sager():
+    """The F-8 solved from Sager's published arcs (one solve for the tests that need it)."""
     problem = bangbang.load_problem_file(ROOT / "examples" / "f8_aircraft.toml").problem()
     edges = np.cumsum(F8_SAGER_2005)
     guess = bangbang.BangBang(F8_XI * np.array([1, -1, 1, -1, 1, -1]), edges[:-1], edges[-1])
-    sol = bangbang.solve(problem, guess)
+    return bangbang.solve(problem, guess)
+
+
+def test_f8_aircraft_from_the_published_arcs(f8_from_sager):
+    """Shooting from Sager's published arcs converges (combined state and co-state BVP: 5
+    switches for 3 states), certified, second-order conditions pass; Kaya & Noakes' arcs
+    miss the target by 1.6e-3 when re-simulated, so their T = 5.74217 is not converged."""
+    sol = f8_from_sager
     _check_f8(sol)
     assert np.linalg.norm(_f8_simulate(F8_KAYA_2003)) > 1e-3
     assert sum(F8_KAYA_2003) - sol.final_time > 0.013
@@ -147,13 +155,11 @@ def test_f8_aircraft_with_no_guess():
 
 
 @pytest.mark.parametrize("example", ["control_set.toml", "f8_aircraft.toml"])
-def test_a_control_set_solution_plots(tmp_path, example):
+def test_a_control_set_solution_plots(tmp_path, example, f8_from_sager):
     """The plot of a set-valued solution (it raised KeyError: its certificate had no grid):
     two values draw the twin's switching function, more values draw the control alone."""
     problem = bangbang.load_problem_file(ROOT / "examples" / example).problem()
-    sol = bangbang.solve(problem) if example == "control_set.toml" else bangbang.solve(
-        problem, bangbang.BangBang(F8_XI * np.array([1, -1, 1, -1, 1, -1]),
-                                   np.cumsum(F8_SAGER_2005)[:-1], sum(F8_SAGER_2005)))
+    sol = bangbang.solve(problem) if example == "control_set.toml" else f8_from_sager
     assert sol.success, sol.message
     assert ("phi" in sol.certificate.grid) == (len(problem.control_set) == 2)
     sol.plot(tmp_path / "set.png")

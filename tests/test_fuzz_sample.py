@@ -45,7 +45,9 @@ CLEAR = dict(max_n=2, classes=("stable", "oscillatory", "overdamped"),
              bounds_kinds=("symmetric",), targets=("constructed",), scales=("unit",),
              x0_at_rest=True)
 
-N_SAMPLE = 30
+#: Seeds of the default run's sample (about 2 s); the slow run takes the next ones as well.
+N_SAMPLE = 12
+N_SLOW_SAMPLE = 40
 
 
 def _sample(seeds, stop_early=False, **restrict):
@@ -125,10 +127,18 @@ def test_sample_clear_of_known_bugs():
     assert sum(r["outcome"] == "certified" for r in records) >= N_SAMPLE // 2
 
 
+@pytest.mark.slow  # ~8 s: the clear part of the generator beyond the default run's seeds
+def test_a_longer_sample_clear_of_known_bugs():
+    records, exceptions, false = _sample(range(N_SAMPLE, N_SLOW_SAMPLE), **CLEAR)
+    assert not exceptions, _describe(exceptions)
+    assert not false, _describe(false)
+    assert sum(r["outcome"] == "certified" for r in records) >= (N_SLOW_SAMPLE - N_SAMPLE) // 2
+
+
 @pytest.mark.slow  # ~15 s: the hard classes (unstable, moving starts, one-signed bounds)
 def test_sample_unrestricted():
     # stops at the first bad record, so that the open bugs cost little time
-    _, exceptions, false = _sample(range(N_SAMPLE), stop_early=True, max_n=2)
+    _, exceptions, false = _sample(range(N_SLOW_SAMPLE), stop_early=True, max_n=2)
     assert not exceptions, _describe(exceptions)
     assert not false, _describe(false)
 
