@@ -414,14 +414,16 @@ def _fuel_lp(problem: Problem, horizon: float, cells: int):
     (values of shape ``(cells, m)`` with several inputs)."""
     from scipy.optimize import linprog
 
+    from ..starts.lp import reach_matrix
+
     if problem.inputs > 1:
         return _fuel_lp_several(problem, horizon, cells)
-    dyn, n = problem.dynamics, problem.n
     edges = np.linspace(0.0, horizon, cells + 1)
     steps = np.diff(edges)
-    gamma = dyn.arc_maps(np.ones(cells), steps)[:, :n, n]
-    G = np.einsum("kab,kb->ak", dyn.transitions(horizon - edges[1:]), gamma)
-    target = problem.xf - dyn.transitions([horizon])[0] @ problem.x0
+    # the LP start's reach matrix: one arc map per distinct cell width and a suffix scan,
+    # not one expm per cell and per edge (the Pareto front's 94 LPs: 3.7 s of its 5.4)
+    G, target = reach_matrix(cast(TimeOptimalProblem, problem), horizon, edges,
+                             in_states=True)
     scale = np.max(np.abs(G), axis=1) * (problem.umax - problem.umin)
     scale[scale == 0] = 1.0
     Gs, ts = G / scale[:, None], target / scale
