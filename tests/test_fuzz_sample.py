@@ -199,3 +199,27 @@ def test_the_same_problem_in_other_units_has_the_same_answer():
         if not same:
             disagree.append((seed, outcomes))
     assert not disagree, disagree
+
+
+@pytest.mark.parametrize("seed, switches, scope", [(152, 0, "local"), (215, 1, "global")])
+def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, switches, scope):
+    """Fuzz seeds 152 (n = 2, overdamped, x0 moving) and 215 (n = 8, rest to rest): targets
+    built by a bang-bang control with fewer than n − 1 switches lie on the boundary of the
+    reachable set, where no grid control of the LP reaches them, and every evenly spaced
+    guess of n − 1 switches failed.  The fewer-switch starts find them: the generator's own
+    constructing time, a re-simulation by solve_ivp that lands on the target, and (rest to
+    rest) no grid control that gets there 0.5 % sooner."""
+    p = fuzz.generate(seed)
+    A, B = np.array(p["A"]), np.array(p["B"])
+    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
+                                          umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success, sol.message
+    assert sol.init["method"] == "fewer-switches" and sol.certificate.scope == scope
+    assert len(sol.switch_times) == switches
+    assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
+    x = fuzz.resimulate(A, B, np.array(p["x0"]), sol.levels, sol.control.edges)
+    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
+    if scope == "global":
+        assert not fuzz.lp_check(A, B, np.array(p["x0"]), np.array(p["xf"]), p["umin"],
+                                 p["umax"], sol.final_time, bisect=False)["lp_faster"]

@@ -92,7 +92,8 @@ def _alternating(first: float, count: int, umax: float, umin: float) -> np.ndarr
     )
 
 
-def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None) -> list[BangBang]:
+def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None,
+                      factors=_TIME_FACTORS) -> list[BangBang]:
     """Candidate guesses, most plausible first.
 
     Parameters
@@ -100,6 +101,9 @@ def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None) 
     problem : TimeOptimalProblem
     switches : int, optional
         Number of switches; default ``n - 1``.
+    factors : sequence of float, optional
+        Multiples of the base time tried (default 1 … 3: flexible modes make the optimum
+        longer than the rigid body's).
 
     Returns
     -------
@@ -123,7 +127,7 @@ def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None) 
         base = 1.0 / float(np.min(rates)) if rates.size else 1.0
         signs = [1.0, -1.0]
     guesses = []
-    for factor in _TIME_FACTORS:
+    for factor in factors:
         final_time = base * factor
         times = final_time * np.arange(1, switches + 1) / (switches + 1)
         for sign in signs:

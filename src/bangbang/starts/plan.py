@@ -13,6 +13,7 @@ from ..core.contracts import Problem
 from ..core.control import BangBang, split_switch
 from ..core.errors import SolveError
 from ..core.settings import Settings
+from ..linear.pontryagin import sample_powers
 from ..linear.problem import TimeOptimalProblem
 from ..nonlinear.problem import NonlinearProblem
 from .base import NoCandidate, SolveFunction, Start, StartStrategy
@@ -104,8 +105,82 @@ class DefaultStarts:
             return [Start.given("heuristic", g) for g in heuristic]
         if init == "lp":
             return lp
+        # the one-arc scan (fewer-switch starts with no switch) is cheap and converges only
+        # where the target lies on a one-arc trajectory: before the other heuristic guesses
+        fewer = _fewer_switch_starts(linear)
         return [Start.given("heuristic", heuristic[0], QUICK_ITERATIONS), *lp,
-                *(Start.given("heuristic", g) for g in heuristic[1:])]
+                *fewer[:_SINGLE_ARC_CANDIDATES],
+                *(Start.given("heuristic", g) for g in heuristic[1:]),
+                *fewer[_SINGLE_ARC_CANDIDATES:]]
+
+
+#: Guesses tried per switch count below ``n − 1`` (the nearest by their first Newton step),
+#: from times of a fifth to three times the heuristic's base: a target on a switching
+#: surface may be reached sooner than the slowest time constant.
+_FEWER_PER_COUNT = 2
+_FEWER_FACTORS = (0.2, 0.3, 0.45, 0.65, 1.0, 1.5, 2.2, 3.0)
+
+
+def _fewer_switch_starts(problem: TimeOptimalProblem) -> list[Start]:
+    """Evenly spaced guesses with ``0 … n − 2`` switches, fewest first, after every other
+    start: a target on a switching surface (the fuzz's ``surface`` targets, a start on the
+    double integrator's switching curve) is reached with fewer switches than ``n − 1``, and
+    is on the boundary of the reachable set, where no control on the LP's grid reaches it.
+    Newton on the overdetermined system is a least-squares one; the guesses are made only
+    when their turn comes (fuzz seed 152: the one-arc optimum at tf = 0.9596 was missed by
+    15 starts of one switch)."""
+    single: list = []
+
+    def make(switches: int, rank: int):
+        if switches == 0:
+            if not single:
+                single.append(_single_arc_guesses(problem))
+            guesses = single[0]
+        else:
+            guesses = heuristic_guesses(problem, switches=switches, factors=_FEWER_FACTORS)
+        if rank >= len(guesses) or not np.isfinite(guesses[rank].final_time):
+            raise NoCandidate
+        return guesses[rank], {"switches": switches}
+
+    return [Start("fewer-switches", partial(make, k, rank), QUICK_ITERATIONS)
+            for k in range(problem.n - 1)
+            for rank in range(_SINGLE_ARC_CANDIDATES if k == 0 else _FEWER_PER_COUNT)]
+
+
+#: Samples of the one-arc scan and the candidates it keeps (see `_single_arc_guesses`).
+_SINGLE_ARC_SAMPLES, _SINGLE_ARC_CANDIDATES = 1024, 3
+
+
+def _single_arc_guesses(problem: TimeOptimalProblem) -> list[BangBang]:
+    """One-arc guesses ``u ≡ umax`` or ``u ≡ umin`` to ``T``, at the local minima of the
+    scaled miss ``‖(x(T) − xf) / s‖`` over a uniform grid of ``T`` up to the heuristic's
+    longest time (evenly spaced guesses only offer ``T`` at one to three times the slowest
+    time constant; fuzz seed 152 reaches its target at a quarter of it).  The states along
+    each arc come from one arc map and its powers."""
+    longest = max(g.final_time for g in heuristic_guesses(problem, switches=0))
+    if not (np.isfinite(longest) and longest > 0):
+        return []
+    n, count = problem.n, _SINGLE_ARC_SAMPLES
+    step = longest / count
+    levels = np.array([problem.umax, problem.umin], dtype=float)
+    maps = problem.dynamics.arc_maps(levels, np.full(2, step))
+    starts = np.broadcast_to(np.append(problem.x0, 1.0), (2, n + 1))
+    states = sample_powers(maps, np.ascontiguousarray(starts), count)[:, :, :n]  # (2, count+1, n)
+    scale = np.max(np.abs(states - problem.x0), axis=(0, 1)) + np.abs(problem.xf - problem.x0)
+    scale = np.where(scale > 0, scale, 1.0)
+    miss = np.linalg.norm((states - problem.xf) / scale, axis=-1)
+    if not np.all(np.isfinite(miss)):
+        miss = np.where(np.isfinite(miss), miss, np.inf)
+    candidates = []
+    for which in range(2):
+        m = miss[which]
+        interior = np.flatnonzero((m[1:-1] <= m[:-2]) & (m[1:-1] <= m[2:])) + 1
+        for j in interior:
+            candidates.append((float(m[j]), float(levels[which]), j * step))
+        if m[-1] < m[-2]:
+            candidates.append((float(m[-1]), float(levels[which]), count * step))
+    candidates.sort()
+    return [BangBang([level], [], T) for _, level, T in candidates[:_SINGLE_ARC_CANDIDATES]]
 
 
 def _split_variant(problem: Problem, lp_start: Callable[[], tuple[BangBang, dict]], rank: int):
