@@ -176,9 +176,9 @@ def _single_arc_guesses(problem: TimeOptimalProblem) -> list[BangBang]:
         m = miss[which]
         interior = np.flatnonzero((m[1:-1] <= m[:-2]) & (m[1:-1] <= m[2:])) + 1
         for j in interior:
-            candidates.append((float(m[j]), float(levels[which]), j * step))
+            candidates.append((float(m[j]), float(levels[which]), float(j * step)))
         if m[-1] < m[-2]:
-            candidates.append((float(m[-1]), float(levels[which]), count * step))
+            candidates.append((float(m[-1]), float(levels[which]), float(count * step)))
     candidates.sort()
     return [BangBang([level], [], T) for _, level, T in candidates[:_SINGLE_ARC_CANDIDATES]]
 
