@@ -169,16 +169,14 @@ def _single_arc_guesses(problem: TimeOptimalProblem) -> list[BangBang]:
     scale = np.max(np.abs(states - problem.x0), axis=(0, 1)) + np.abs(problem.xf - problem.x0)
     scale = np.where(scale > 0, scale, 1.0)
     miss = np.linalg.norm((states - problem.xf) / scale, axis=-1)
-    if not np.all(np.isfinite(miss)):
-        miss = np.where(np.isfinite(miss), miss, np.inf)
+    miss = np.where(np.isfinite(miss), miss, np.inf)  # an arc that overflows is no guess
     candidates = []
     for which in range(2):
         m = miss[which]
         interior = np.flatnonzero((m[1:-1] <= m[:-2]) & (m[1:-1] <= m[2:])) + 1
-        for j in interior:
-            candidates.append((float(m[j]), float(levels[which]), float(j * step)))
-        if m[-1] < m[-2]:
-            candidates.append((float(m[-1]), float(levels[which]), float(count * step)))
+        ends = [count] if m[-1] < m[-2] else []
+        candidates += [(float(m[j]), float(levels[which]), float(j * step))
+                       for j in [*interior, *ends] if np.isfinite(m[j])]
     candidates.sort()
     return [BangBang([level], [], T) for _, level, T in candidates[:_SINGLE_ARC_CANDIDATES]]
 
