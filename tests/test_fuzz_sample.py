@@ -223,3 +223,14 @@ def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, sw
     if scope == "global":
         assert not fuzz.lp_check(A, B, np.array(p["x0"]), np.array(p["xf"]), p["umin"],
                                  p["umax"], sol.final_time, bisect=False)["lp_faster"]
+
+
+def test_guesses_whose_arcs_overflow_are_ranked_last_not_an_svd_failure():
+    """Fuzz seed 514 (n = 6, unstable modes at 0.56 and 0.67 1/s, a slow one at 0.0025 1/s):
+    the heuristic's times of 400-1200 s overflow e^{At}, and LAPACK's SVD of the inf/NaN
+    Jacobians raised (a SolveError out of `solve`).  Now a failed Solution says why."""
+    p = fuzz.generate(514)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    sol = bangbang.solve(problem, time_budget=10)
+    assert not sol.success and "grow by" in sol.message

@@ -170,6 +170,13 @@ def _newton_distances(problem: TimeOptimalProblem, guesses) -> np.ndarray:
         J[:, :, i - 1] = (transition @ problem.B) * (levels[:, i - 1] - levels[:, i])[:, None]
     J[:, :, switches] = x @ problem.A.T + np.outer(levels[:, -1], problem.B)
     finals = np.array([g.final_time for g in guesses])
+    # a guess whose arcs overflow (an unstable mode over a time set by a slow one: fuzz
+    # seed 514, e^{0.67 · 1200 s}) has no Newton step, and LAPACK's SVD fails on its inf/NaN
+    finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(np.isfinite(x), axis=1)
+    distances = np.full(len(guesses), np.inf)
+    if not finite.any():
+        return distances
+    J, x = J[finite], x[finite]
     # batched J⁺F on the equilibrated J, as Newton judges it (the step of a square system is
     # unchanged; states in units far apart no longer make every guess look singular)
     rows, columns = equilibration(J)
@@ -178,12 +185,13 @@ def _newton_distances(problem: TimeOptimalProblem, guesses) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         scaled = np.einsum("kab,ka->kb", U, (problem.xf - x) * rows) / sigma
         steps = np.einsum("kba,kb->ka", Vt, scaled) * columns
-    distances = np.linalg.norm(steps, axis=1) / finals
+    found = np.linalg.norm(steps, axis=1) / finals[finite]
     # a Jacobian Newton calls singular has a first step of rounding noise, short or long by
     # chance: such a guess is last, not first (fuzz seed 253 in units 1e12: a singular guess
     # ranked first at 14.9 against 2.8e13 in unit units)
     singular = ~(sigma[:, -1] > SINGULAR_RCOND * sigma[:, 0])
-    return np.where(singular | ~np.isfinite(distances), np.inf, distances)
+    distances[finite] = np.where(singular | ~np.isfinite(found), np.inf, found)
+    return distances
 
 
 # -- structure and guess from a linear program on a zero-order-hold grid ------------------------

@@ -453,11 +453,9 @@ def _dual_structure(problem: TimeOptimalProblem, horizon: float, eta: np.ndarray
     crossing = np.flatnonzero(np.sign(sigma[:-1]) * np.sign(sigma[1:]) < 0)
     a, b = sigma[crossing], sigma[crossing + 1]
     switches = times[crossing] + (times[crossing + 1] - times[crossing]) * a / (a - b)
-    bounds = np.concatenate([[0.0], switches, [horizon]])
-    centres = 0.5 * (bounds[:-1] + bounds[1:])
-    sigma_c = np.einsum("a,kab,b->k", eta, dyn.transitions(horizon - centres), problem.B)
     # the dual maximises progress along η: u = umax where σ > 0; λ = −η in Pontryagin's sign
-    levels = np.where(sigma_c > 0, problem.umax, problem.umin)
+    levels = np.where(_sign_inside_arcs(sigma, switches, horizon) > 0, problem.umax,
+                      problem.umin)
     guess = BangBang(levels, switches, horizon)
     return guess, _scaled_costate0(problem, guess, eta)
 
@@ -491,13 +489,24 @@ def _dual_structure_inputs(problem: TimeOptimalProblem, horizon: float, eta, lam
         keep = np.concatenate([[True], np.diff(switches) > close])
         groups = np.cumsum(keep) - 1
         switches = np.bincount(groups, switches) / np.bincount(groups)
-    bounds = np.concatenate([[0.0], switches, [horizon]])
-    centres = 0.5 * (bounds[:-1] + bounds[1:])
-    dyn = problem.dynamics
-    sigma_c = np.einsum("a,kab,bj->kj", eta, dyn.transitions(horizon - centres), problem.B)
-    levels = np.where(sigma_c > 0, problem.umax, problem.umin)
+    levels = np.where(_sign_inside_arcs(sigma, switches, horizon) > 0, problem.umax,
+                      problem.umin)
     guess = BangBang(levels, switches, horizon)
     return guess, _scaled_costate0(problem, guess, eta)
+
+
+def _sign_inside_arcs(sigma: np.ndarray, switches: np.ndarray, horizon: float) -> np.ndarray:
+    """σ on each arc, at the sample nearest the arc's centre (``sigma`` on a uniform grid of
+    ``[0, T]``).  Between two zeros found on the grid that sample is inside the arc, and
+    nonzero where the arc is one sample long.  It was ``σ`` at the centres themselves, by
+    one ``expm`` each: where σ chatters (an undamped mode in huge units, fuzz seed 376) that
+    was thousands of exponentials in one uninterruptible step, and the solve ran 2 s past
+    its budget."""
+    bounds = np.concatenate([[0.0], switches, [horizon]])
+    centres = 0.5 * (bounds[:-1] + bounds[1:])
+    samples = len(sigma) - 1
+    nearest = np.clip(np.rint(centres / horizon * samples).astype(int), 0, samples)
+    return sigma[nearest]
 
 
 #: ``max|σ_j| / (max‖λ‖ ‖b_j‖)`` below which the dual says nothing about input ``j``.
