@@ -234,3 +234,16 @@ def test_guesses_whose_arcs_overflow_are_ranked_last_not_an_svd_failure():
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     sol = bangbang.solve(problem, time_budget=10)
     assert not sol.success and "grow by" in sol.message
+
+
+@pytest.mark.slow  # ~29 s: the solve runs to its budget
+def test_a_chattering_lp_dual_does_not_overrun_the_budget():
+    """Fuzz seed 376 (an undamped mode in units of 1e7-1e9): the LP dual's σ chatters, and
+    the arcs' signs were taken by one expm per arc in a single step the clock could not
+    interrupt: the solve took 32.3 s against its 30 s budget."""
+    p = fuzz.generate(376)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.solve_time <= 30.0
+    assert sol.success or sol.stopped_by_budget or sol.message
