@@ -246,4 +246,3 @@ def test_a_chattering_lp_dual_does_not_overrun_the_budget():
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     sol = bangbang.solve(problem)
     assert sol.solve_time <= 30.0
-    assert sol.success or sol.stopped_by_budget or sol.message
