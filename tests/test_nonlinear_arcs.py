@@ -99,3 +99,16 @@ def test_a_restricted_systems_field_equals_its_projection(with_stm):
     if with_stm:
         expected = np.concatenate([expected, (np.asarray(J) @ y[n:].reshape(n, n)).ravel()])
     np.testing.assert_allclose(fast, expected, rtol=1e-12, atol=1e-13)
+
+
+def test_an_exception_in_the_field_is_raised_as_itself():
+    """scipy's ode turns an exception raised in the field into "Function to integrate must
+    not return a tuple": the arc raises the field's own exception instead."""
+    x = sympy.Symbol("x")
+    dyn = SymbolicDynamics.from_expressions([x], U, [x + U])
+
+    def failing(t, y):
+        raise RuntimeError("the model's own error")
+    dyn._field = lambda level, with_stm: failing
+    with pytest.raises(RuntimeError, match="the model's own error"):
+        dyn._arc(np.array([1.0]), 0.0, 1.0, False)

@@ -359,7 +359,20 @@ class SymbolicDynamics:
             if not run.success:
                 raise IntegrationError(f"integration of an arc failed: {run.message}")
             return run.y[:, -1], run.sol
-        return _dop853(field, y0, float(duration)), None
+        raised: list[Exception] = []
+
+        def guarded(t, y):
+            try:
+                return field(t, y)
+            except Exception as exc:  # inside ode's callback it would surface as a ValueError
+                raised.append(exc)    # about tuples: NaN ends the arc, and it is raised below
+                return np.full(len(y), np.nan)
+        try:
+            return _dop853(guarded, y0, float(duration)), None
+        except IntegrationError:
+            if raised:
+                raise raised[0] from None
+            raise
 
     def propagate(self, x0, levels, durations):
         """States at the arc boundaries (and no maps: the arcs are not affine)."""
