@@ -112,3 +112,14 @@ def test_an_exception_in_the_field_is_raised_as_itself():
     dyn._field = lambda level, with_stm: failing
     with pytest.raises(RuntimeError, match="the model's own error"):
         dyn._arc(np.array([1.0]), 0.0, 1.0, False)
+
+
+def test_problems_at_the_same_parameters_share_their_compiled_dynamics():
+    """The compilation is kept per parameter set: the same values give the same dynamics
+    object (and the same answer), other values their own."""
+    model = bangbang.NonlinearModel("spring", ["x", "v"], "u", ["v", "-k*x - x**3 + u"],
+                                    {"k": 1.0}, [0, 0], [1, 0])
+    first, again, other = model.problem(), model.problem(), model.problem(k=2.0)
+    assert first.dynamics is again.dynamics and other.dynamics is not first.dynamics
+    assert bangbang.solve(again).final_time == bangbang.solve(first).final_time
+    assert bangbang.solve(other).final_time > bangbang.solve(first).final_time  # held back

@@ -15,6 +15,7 @@ switch time; the exact Jacobian of the state BVP comes from the state-transition
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -57,6 +58,10 @@ def _as_list(values, where: str) -> list:
     if isinstance(values, str) or not isinstance(values, Sequence):
         raise InputError(f"`{where}` must be a list")
     return list(values)
+
+
+#: Compiled dynamics kept per model (see ``NonlinearModel._dynamics``).
+_DYNAMICS_CACHE_SIZE = 64
 
 
 class NonlinearModel:
@@ -250,8 +255,7 @@ class NonlinearModel:
         umax = evaluate_bound(self.umax, values)
         umin = evaluate_bound(self.umin, values)
         subs = {self.p_symbols[k]: v for k, v in values.items() if k in self.p_symbols}
-        dynamics = SymbolicDynamics.from_expressions(self.x_symbols, self.u_symbol,
-                                                     [e.subs(subs) for e in self.rhs])
+        dynamics = self._dynamics(subs)
         target = None
         if self.target is not None:
             target = NonlinearTarget(self.x_symbols, [e.subs(subs) for e in self.target],
@@ -260,6 +264,28 @@ class NonlinearModel:
         return NonlinearProblem(dynamics, x0, xf, umax, umin, name=self.name,
                                 state_names=self.state_names, parameters=values, model=self,
                                 control_set=self.control_set, target=target)
+
+    def _dynamics(self, subs: dict) -> SymbolicDynamics:
+        """The compiled dynamics at these parameter values, shared by the problems built at
+        them: sympy's substitution and compilation took 40–160 ms a problem (the hard spring),
+        and the arcs' scalar field 60 ms more on first use.  The last
+        :data:`_DYNAMICS_CACHE_SIZE` parameter sets are kept."""
+        import threading
+
+        key = tuple(sorted((str(k), float(v)) for k, v in subs.items()))
+        cache = self.__dict__.setdefault("_compiled", OrderedDict())
+        lock = self.__dict__.setdefault("_compiled_lock", threading.Lock())
+        with lock:
+            if key in cache:
+                cache.move_to_end(key)
+                return cache[key]
+        dynamics = SymbolicDynamics.from_expressions(self.x_symbols, self.u_symbol,
+                                                     [e.subs(subs) for e in self.rhs])
+        with lock:
+            cache[key] = dynamics
+            while len(cache) > _DYNAMICS_CACHE_SIZE:
+                cache.popitem(last=False)
+        return dynamics
 
     def two_value_twin(self, problem: NonlinearProblem) -> NonlinearProblem | None:
         """The bang-bang problem equivalent to a two-value control set, or None.
