@@ -246,3 +246,14 @@ def test_a_chattering_lp_dual_does_not_overrun_the_budget():
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     sol = bangbang.solve(problem)
     assert sol.solve_time <= 30.0
+
+
+def test_a_target_far_out_along_fast_modes_is_not_called_unreachable_by_rounding():
+    """Fuzz seed 837: a target built by a bang-bang control (so reachable) at 1e22, grown by
+    an unstable mode at 9.6/s.  Its coordinate along the slower unstable mode (0.26/s),
+    y = wᵀxf = -1.2e7, was cancellation noise of w's own error times 1e22, and the real-mode
+    test called the target unreachable."""
+    p = fuzz.generate(837)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    assert bangbang.linear.reach.unreachable_reason(problem) is None

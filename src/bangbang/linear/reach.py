@@ -34,7 +34,11 @@ def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
         return None  # a target set: left to the solver's search
     eigenvalues, left = np.linalg.eig(problem.A.T)
     scale = max(1.0, float(np.max(np.abs(eigenvalues))))
-    for value, w in zip(eigenvalues, left.T, strict=True):
+    eps = float(np.finfo(float).eps)
+    norm_A = float(np.linalg.norm(problem.A, 1))
+    bound = float(np.max(np.abs(np.concatenate([np.atleast_1d(problem.umin),
+                                                np.atleast_1d(problem.umax)]))))
+    for index, (value, w) in enumerate(zip(eigenvalues, left.T, strict=True)):
         # a rigid body in non-modal coordinates has eigenvalues ±sqrt(eps)·scale from its
         # defective zero pair: rates below 1e-6·scale are not trusted as unstable modes
         if abs(value.imag) > 1e-12 * scale or not value.real > 1e-6 * scale:
@@ -45,7 +49,17 @@ def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
         low, high = min(float(ends[0].sum()), 0.0), max(float(ends[1].sum()), 0.0)
         y0, yf = float(w @ problem.x0), float(w @ problem.xf)
         first, last = sorted((yf - y0, -y0))
-        margin = 1e-9 * max(abs(y0), abs(yf), abs(high), abs(low), 1e-300)
+        # the computed w is a left eigenvector only to its residual over the gap to the
+        # other eigenvalues; times a start or a target of 1e22 (fuzz seed 837: an unstable
+        # mode at 9.6/s over 5.6 s) that error was all of yf = -1.2e7, and a reachable target
+        # was called unreachable
+        others = np.delete(eigenvalues, index)
+        gap = float(np.min(np.abs(others - value))) if others.size else scale
+        residual = float(np.linalg.norm(w @ problem.A - rate * w)) + eps * norm_A
+        error = 10.0 * (residual / max(gap, eps * scale) + len(w) * eps)
+        noise = error * (float(np.abs(problem.x0).sum()) + float(np.abs(problem.xf).sum())
+                         + float(np.abs(problem.B).sum()) * bound / rate)
+        margin = 1e-9 * max(abs(y0), abs(yf), abs(high), abs(low), 1e-300) + noise
         if first > high + margin or last < low - margin:
             return (f"the target is unreachable: the unstable mode with rate {rate:.4g} 1/s "
                     f"(y = wᵀx, from {y0:.4g} to {yf:.4g}) can be moved by at most "
