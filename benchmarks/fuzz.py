@@ -342,6 +342,48 @@ def reach_lp(A, B, x0, xf, umin, umax, T, cells=LP_CELLS):
     return float(np.max(np.abs(Gs @ v - rs))), v
 
 
+#: Relative gap ``(cᵀr − h(c)) / |cᵀr|`` above which a separating direction proves the
+#: target unreachable at a horizon (the quadrature is asked for 1e-12 relative).
+SEPARATED = 1e-6
+
+
+def separation_gap(A, B, x0, xf, umin, umax, T, direction):
+    """``max_± (cᵀr − h(c)) / |cᵀr|`` for ``c = ±direction`` and ``r = xf − e^{AT}x0``, with
+    ``h(c) = ∫₀ᵀ max(cᵀe^{A(T−s)}B umax, cᵀe^{A(T−s)}B umin) ds`` the support function of
+    the set the control reaches: positive means no control reaches ``xf`` at ``T`` (the
+    reachable set is convex).  None when it cannot be computed."""
+    from scipy.integrate import quad
+
+    if direction is None or not np.all(np.isfinite(direction)) or not np.any(direction):
+        return None
+    c = np.asarray(direction, float) / np.linalg.norm(direction)
+    r = xf - expm(A * T) @ x0
+    nodes = np.linspace(0.0, T, 2001)
+    sigma = np.array([c @ expm(A * (T - t)) @ B for t in nodes])
+    breaks = [float(nodes[i]) for i in np.flatnonzero(sigma[:-1] * sigma[1:] < 0)]
+    best = None
+    for sign in (1.0, -1.0):
+        def support(t, sign=sign):
+            v = sign * float(c @ expm(A * (T - t)) @ B)
+            return max(v * umax, v * umin)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            h = quad(support, 0.0, T, points=breaks[:400] or None, limit=1000, epsabs=0.0,
+                     epsrel=1e-12)[0]
+        projected = sign * float(c @ r)
+        if projected == 0 or not np.isfinite(h):
+            continue
+        gap = (projected - h) / abs(projected)
+        # a gap inside the rounding of r and of the integral proves nothing
+        noise = 1e3 * np.finfo(float).eps * (
+            float(np.abs(expm(A * T) @ x0).sum() + np.abs(xf).sum())
+            + T * float(np.max(np.abs(sigma))) * max(abs(umax), abs(umin)))
+        if not projected - h > noise:
+            gap = min(gap, 0.0)
+        best = gap if best is None else max(best, gap)
+    return best
+
+
 def lp_check(A, B, x0, xf, umin, umax, tf, bisect=True):
     """LP at fractions of tf up to 0.995·tf, then the LP's minimum time by bisection."""
     out = {}
@@ -659,10 +701,22 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
                                 else "construction-marginal")
             out["problems"].append(f"tf = {tf:.10g} exceeds the time {ct:.10g} of the "
                                    "admissible control the target was built from")
+        # a faster "reach" by the LP or the brute force is within their tolerances only; in
+        # a thin reachable set (fuzz seed 1064: Gramian singular values 0.33, 0.013, 9e-18)
+        # such a miss can be a target out of reach.  A separating direction settles it:
+        # cᵀ(xf − e^{AT}x0) > ∫ max_u cᵀe^{A(T−s)}B u ds proves no control reaches xf at T.
+        # The candidate c is the certificate's −λ(tf), a hint only: the inequality is
+        # computed here by quadrature (scipy.integrate.quad), with no code of the solver's
+        lam_tf = expm(-A.T * tf) @ np.asarray(cost, float) if cost is not None else None
+
+        def separated(T):
+            gap = separation_gap(A, B, x0, xf, umin, umax, T, lam_tf)
+            out.setdefault("separation_gaps", []).append([T / tf, gap])
+            return gap is not None and gap > SEPARATED
         # (b) LP
         lp = lp_check(A, B, x0, xf, umin, umax, tf, bisect)
         out.update(lp)
-        if lp["lp_faster"]:
+        if lp["lp_faster"] and not separated(lp["lp_early"][0] * tf):
             out["kinds"].append("lp")
             f, s = lp["lp_early"]
             out["problems"].append(f"the LP reaches xf at {f:g}·tf (residual {s:.1e})")
@@ -678,7 +732,7 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
                     e = np.concatenate([[0.0], np.cumsum(best[2])])
                     check = float(np.linalg.norm(resimulate(A, B, x0, np.array(best[1]), e)
                                                  - xf))
-                    if check <= RESIM_TOL * S + 1e-9 * size:
+                    if check <= RESIM_TOL * S + 1e-9 * size and not separated(best[0]):
                         out["kinds"].append("brute")
                         out["problems"].append(
                             f"brute force: levels {best[1]} durations {best[2]} reach xf at "

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 import bangbang
 
@@ -257,3 +258,28 @@ def test_a_target_far_out_along_fast_modes_is_not_called_unreachable_by_rounding
     problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     assert bangbang.linear.reach.unreachable_reason(problem) is None
+
+
+def test_a_separating_direction_decides_a_faster_reach_in_a_thin_set():
+    """Fuzz seed 1064 (three states, nearly uncontrollable: Gramian singular values 0.33,
+    0.013 and 9e-18, in units of 1e8): the LP "reached" the target at 0.995·tf and the brute
+    force at 0.82·tf, both within their tolerances (a miss of 7e-11 of ‖xf‖), and the
+    certificate was counted false.  The support function along the certificate's −λ(tf),
+    integrated by quad, proves no control reaches xf before tf (a gap of 2 % at 0.995·tf).
+    On the double integrator the same test separates before the minimum time, not after."""
+    p = fuzz.generate(1064)
+    cases = [(np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]), np.array(p["xf"]),
+              p["umin"], p["umax"], (0.82, 0.995)),
+             (np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]), np.zeros(2),
+              np.array([1.0, 0.0]), -1.0, 1.0, (0.95,))]
+    for A, B, x0, xf, umin, umax, sooner in cases:
+        sol = bangbang.solve(bangbang.TimeOptimalProblem(A, B, x0, xf, umax=umax, umin=umin))
+        assert sol.success, sol.message
+        lam_tf = expm(-A.T * sol.final_time) @ np.array(sol.certificate.costate0)
+        for fraction in sooner:
+            gap = fuzz.separation_gap(A, B, x0, xf, umin, umax, fraction * sol.final_time,
+                                      lam_tf)
+            assert gap > fuzz.SEPARATED, (fraction, gap)
+        # after the minimum time the target is reachable: nothing may separate it
+        later = fuzz.separation_gap(A, B, x0, xf, umin, umax, 1.05 * sol.final_time, lam_tf)
+        assert later <= 0
