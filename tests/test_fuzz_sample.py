@@ -283,3 +283,21 @@ def test_a_separating_direction_decides_a_faster_reach_in_a_thin_set():
         # after the minimum time the target is reachable: nothing may separate it
         later = fuzz.separation_gap(A, B, x0, xf, umin, umax, 1.05 * sol.final_time, lam_tf)
         assert later <= 0
+
+
+def test_weak_arcs_at_the_start_are_dropped_together():
+    """Fuzz seed 1332 (eight oscillatory states, a target on a switching surface, rest to
+    rest): the LP's extremal had three arcs of 1e-4 to 2e-3 s at the start with |φ| at
+    4e-14 to 8e-13 of ‖λ‖‖b‖.  The weak-arc trial took the weakest (the third) out with the
+    long arc after it, found nothing faster, and the extremal was certified global at
+    tf = 2.4192666, later than the bang-bang control the target was built from (2.4164873).
+    The trial now also drops the first one, two or three arcs: the constructing time."""
+    p = fuzz.generate(1332)
+    problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success and sol.certificate.scope == "global", sol.message
+    assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
+    x = fuzz.resimulate(np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]), sol.levels,
+                        sol.control.edges)
+    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])

@@ -355,15 +355,20 @@ def _weak_arcs(groups, input_norm: float) -> tuple[float, int]:
     digits of ``λ``: its sign, and so the proof, rests on cancellation (a pair of tiny arcs
     left at the start of a target on a switching surface: φ ≈ 1e-11 of ‖λ‖‖b‖ there).
     """
-    best, where = np.inf, -1
+    ratios = _arc_ratios(groups, input_norm)
+    where = int(np.argmin(ratios))
+    return float(ratios[where]), where
+
+
+def _arc_ratios(groups, input_norm: float) -> np.ndarray:
+    """``max_arc |φ| / max_arc ‖λ‖‖b‖`` of every arc (indexed by arc)."""
+    arcs = max(int(np.max(g.arcs)) for g in groups) + 1
+    ratios = np.full(arcs, np.inf)
     for g in groups:
         size = np.linalg.norm(g.costates, axis=-1) * input_norm
-        ratio = np.max(np.abs(_columns(g.phi)[..., 0]), axis=1) / np.maximum(
+        ratios[g.arcs] = np.max(np.abs(_columns(g.phi)[..., 0]), axis=1) / np.maximum(
             np.max(size, axis=1), 1e-300)
-        k = int(np.argmin(ratio))
-        if ratio[k] < best:
-            best, where = float(ratio[k]), int(g.arcs[k])
-    return best, where
+    return ratios
 
 
 def _refute_weak_arcs(problem: Problem, levels, switch_times, final_time: float, groups,
@@ -378,25 +383,24 @@ def _refute_weak_arcs(problem: Problem, levels, switch_times, final_time: float,
     """
     from .shooting import shoot
 
-    ratio, arc = _weak_arcs(groups, float(np.linalg.norm(problem.dynamics.B)))
+    ratios = _arc_ratios(groups, float(np.linalg.norm(problem.dynamics.B)))
+    arc = int(np.argmin(ratios))
+    ratio = float(ratios[arc])
     if not ratio < WEAK_ARC or len(levels) < 2:
         return None
-    if arc == 0:
-        candidate = (levels[1:], switch_times[1:], final_time)
-    elif arc == len(levels) - 1:
-        candidate = (levels[:-1], switch_times[:-1], switch_times[-1])
-    else:
-        keep = [k for k in range(len(levels)) if k not in (arc, arc + 1)]
-        times = [t for i, t in enumerate(switch_times) if i not in (arc - 1, arc)]
-        candidate = (levels[keep], np.array(times), final_time)
-    try:
-        # the verdict must not depend on the clock: a deadline here would pass the extremal
-        # unrefuted (the trial ends by its own 30 iterations)
-        with no_deadline():
-            shooting = shoot(problem, *candidate, tol=tol, max_iter=30)
-    except (SolveError, ValueError, np.linalg.LinAlgError):  # an unfollowable structure
-        return None
-    if not (shooting.converged and shooting.final_time < final_time * (1 - 1e-12)):
+    shooting = None
+    for candidate in _without_weak_arcs(levels, switch_times, final_time, ratios, arc):
+        try:
+            # the verdict must not depend on the clock: a deadline here would pass the
+            # extremal unrefuted (each trial ends by its own 30 iterations)
+            with no_deadline():
+                trial = shoot(problem, *candidate, tol=tol, max_iter=30)
+        except (SolveError, ValueError, np.linalg.LinAlgError):  # an unfollowable structure
+            continue
+        if trial.converged and trial.final_time < final_time * (1 - 1e-12):
+            shooting = trial
+            break
+    if shooting is None:
         return None
     reasons.append(
         f"arc {arc + 1} has |φ| at {ratio:.1e} of ‖λ‖‖b‖, below the {WEAK_ARC:.0e} that the "
@@ -404,6 +408,38 @@ def _refute_weak_arcs(problem: Problem, levels, switch_times, final_time: float,
         f"{shooting.final_time:.10g} < {final_time:.10g}, {len(shooting.switch_times)} "
         "switches): this extremal is not optimal")
     return BangBang.from_valid(shooting.levels, shooting.switch_times, shooting.final_time)
+
+
+def _without_weak_arcs(levels, switch_times, final_time: float, ratios: np.ndarray,
+                       arc: int) -> list[tuple]:
+    """The structures the weak-arc trial shoots, most likely first: the weakest arc dropped
+    at an end, or taken out of the interior with the neighbour on either side (alternation
+    kept); and where weak arcs run from the start or to the end, the first or last ``j`` of
+    them dropped.  Fuzz seed 1332 (eight states, a target on a switching surface) had three
+    weak arcs of 1e-4 to 2e-3 s at the start; the trial took the weakest, the third, out
+    with the long arc after it, which converged to nothing faster, and the extremal was
+    certified global at tf = 2.4193 against the constructing control's 2.4165."""
+    last = len(levels) - 1
+    out: list[tuple] = []
+    if arc == 0:
+        out.append((levels[1:], switch_times[1:], final_time))
+    elif arc == last:
+        out.append((levels[:-1], switch_times[:-1], switch_times[-1]))
+    else:
+        for pair in ((arc, arc + 1), (arc - 1, arc)):
+            if pair[0] == 0 or pair[1] == last:
+                continue  # an end arc and its neighbour: the runs below drop those
+            keep = [k for k in range(len(levels)) if k not in pair]
+            times = [t for i, t in enumerate(switch_times) if i not in (pair[0] - 1, pair[0])]
+            out.append((levels[keep], np.array(times), final_time))
+    weak = ratios < WEAK_ARC
+    leading = int(np.argmin(weak)) if not weak.all() else len(levels) - 1
+    trailing = int(np.argmin(weak[::-1])) if not weak.all() else len(levels) - 1
+    out += [(levels[j:], switch_times[j:], final_time) for j in range(1, leading + 1)
+            if not (arc == 0 and j == 1)]
+    out += [(levels[:-j], switch_times[:-j], switch_times[-j]) for j in range(1, trailing + 1)
+            if not (arc == last and j == 1)]
+    return out
 
 
 def _not_nested_reason(problem: Problem) -> str:
