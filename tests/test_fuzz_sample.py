@@ -237,16 +237,18 @@ def test_guesses_whose_arcs_overflow_are_ranked_last_not_an_svd_failure():
     assert not sol.success and "grow by" in sol.message
 
 
-@pytest.mark.slow  # ~29 s: the solve runs to its budget
-def test_a_chattering_lp_dual_does_not_overrun_the_budget():
+@pytest.mark.parametrize("budget", [2.0, pytest.param(30.0, marks=pytest.mark.slow)])
+def test_a_chattering_lp_dual_does_not_overrun_the_budget(budget):
     """Fuzz seed 376 (an undamped mode in units of 1e7-1e9): the LP dual's σ chatters, and
     the arcs' signs were taken by one expm per arc in a single step the clock could not
-    interrupt: the solve took 32.3 s against its 30 s budget."""
+    interrupt (the solve took 32.3 s against its 30 s budget); then single LP solves on
+    refined grids of 8000 cells took up to 1 s (2 s under load, 5 s over the budget).
+    HiGHS now gets the time left as its own limit."""
     p = fuzz.generate(376)
     problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
                                           p["xf"], umax=p["umax"], umin=p["umin"])
-    sol = bangbang.solve(problem)
-    assert sol.solve_time <= 30.0
+    sol = bangbang.solve(problem, time_budget=budget)
+    assert sol.solve_time <= budget and sol.stopped_by_budget
 
 
 def test_a_target_far_out_along_fast_modes_is_not_called_unreachable_by_rounding():

@@ -17,7 +17,7 @@ from contextvars import ContextVar
 
 from .errors import SolveError
 
-__all__ = ["OutOfTime", "check", "deadline", "no_deadline"]
+__all__ = ["OutOfTime", "check", "deadline", "no_deadline", "remaining"]
 
 _DEADLINE: ContextVar[float | None] = ContextVar("bangbang_deadline", default=None)
 
@@ -43,6 +43,14 @@ def check(what: str) -> None:
     limit = _DEADLINE.get()
     if limit is not None and time.perf_counter() > limit:
         raise OutOfTime(f"the time budget ran out during {what}")
+
+
+def remaining() -> float | None:
+    """Seconds left before the current deadline (negative once it has passed), or None
+    without one: for a dependency's own time limit (HiGHS's ``time_limit``), so that one
+    long call cannot run past the budget."""
+    limit = _DEADLINE.get()
+    return None if limit is None else limit - time.perf_counter()
 
 
 @contextmanager

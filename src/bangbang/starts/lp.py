@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.budget import OutOfTime
+from ..core.budget import OutOfTime, remaining
 from ..core.budget import check as check_budget
 from ..core.conditioning import nearest_power_of_two
 from ..core.control import BangBang
@@ -682,9 +682,16 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
     A_ub = np.block([[Gs, -np.ones((n, 1))], [-Gs, -np.ones((n, 1))]])
     cost = np.zeros(cells + 1)
     cost[-1] = 1.0
+    options: dict = {"presolve": False}  # dense: nothing to presolve
+    left = remaining()
+    if left is not None:
+        # one LP on a refined grid of 8000 cells took 1.0 s here, and up to 2 s under load:
+        # past the budget's last-step margin (fuzz seed 376 ran 5 s over under load)
+        options["time_limit"] = max(left, 0.01)
     result = linprog(cost, A_ub=A_ub, b_ub=np.concatenate([ts, -ts]),
-                     bounds=[*bounds, (0, None)],
-                     method="highs-ds", options={"presolve": False})  # dense: nothing to presolve
+                     bounds=[*bounds, (0, None)], method="highs-ds", options=options)
+    if result.status == 1 and left is not None and not (remaining() or 0.0) > 0:
+        raise OutOfTime("the time budget ran out during the LP start")
     if result.status != 0:
         return np.inf, np.zeros(problem.n), None
     marginals = result.ineqlin.marginals
