@@ -357,7 +357,14 @@ def separation_gap(A, B, x0, xf, umin, umax, T, direction):
     if direction is None or not np.all(np.isfinite(direction)) or not np.any(direction):
         return None
     c = np.asarray(direction, float) / np.linalg.norm(direction)
-    r = xf - expm(A * T) @ x0
+    # the integrand's sign changes must be resolved by the samples (and passed to quad as
+    # breakpoints): an oscillation too fast for them aliased them away (an independent
+    # review's reproducer, a target at 0.999999 of the boundary called separated)
+    omega = float(np.max(np.abs(np.linalg.eigvals(A).imag), initial=0.0))
+    if omega * T / np.pi > 200:
+        return None
+    transition = expm(A * T)
+    r = xf - transition @ x0
     nodes = np.linspace(0.0, T, 2001)
     sigma = np.array([c @ expm(A * (T - t)) @ B for t in nodes])
     breaks = [float(nodes[i]) for i in np.flatnonzero(sigma[:-1] * sigma[1:] < 0)]
@@ -368,17 +375,19 @@ def separation_gap(A, B, x0, xf, umin, umax, T, direction):
             return max(v * umax, v * umin)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            h = quad(support, 0.0, T, points=breaks[:400] or None, limit=1000, epsabs=0.0,
-                     epsrel=1e-12)[0]
+            h, error = quad(support, 0.0, T, points=breaks or None, limit=1000, epsabs=0.0,
+                            epsrel=1e-12)[:2]
         projected = sign * float(c @ r)
         if projected == 0 or not np.isfinite(h):
             continue
         gap = (projected - h) / abs(projected)
-        # a gap inside the rounding of r and of the integral proves nothing
-        noise = 1e3 * np.finfo(float).eps * (
-            float(np.abs(expm(A * T) @ x0).sum() + np.abs(xf).sum())
-            + T * float(np.max(np.abs(sigma))) * max(abs(umax), abs(umin)))
-        if not projected - h > noise:
+        # a gap inside the rounding of r (e^{AT}x0 loses eps·‖e^{AT}‖·‖x0‖ to cancellation,
+        # the review's second reproducer) or inside quad's own error estimate proves nothing
+        eps = np.finfo(float).eps
+        noise = 1e3 * eps * (np.linalg.norm(transition, 1) * float(np.abs(x0).sum())
+                             + float(np.abs(xf).sum())
+                             + T * float(np.max(np.abs(sigma))) * max(abs(umax), abs(umin)))
+        if not projected - h > max(noise, 10.0 * error):
             gap = min(gap, 0.0)
         best = gap if best is None else max(best, gap)
     return best
@@ -391,6 +400,7 @@ def lp_check(A, B, x0, xf, umin, umax, tf, bisect=True):
     out["lp_s995"] = early[0.995]
     out["lp_early"] = min(early.items(), key=lambda kv: kv[1])  # (fraction, residual)
     out["lp_faster"] = bool(out["lp_early"][1] <= LP_REACHED)
+    out["lp_reached_at"] = [f for f, gap in early.items() if gap <= LP_REACHED]
     if not bisect:
         return out
     lo, hi = 0.995 * tf, None
@@ -716,10 +726,13 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
         # (b) LP
         lp = lp_check(A, B, x0, xf, umin, umax, tf, bisect)
         out.update(lp)
-        if lp["lp_faster"] and not separated(lp["lp_early"][0] * tf):
+        # every horizon the LP reaches must be separated, not only the one it reaches best
+        unseparated = [f for f in lp.get("lp_reached_at", []) if not separated(f * tf)]
+        if lp["lp_faster"] and unseparated:
             out["kinds"].append("lp")
             f, s = lp["lp_early"]
-            out["problems"].append(f"the LP reaches xf at {f:g}·tf (residual {s:.1e})")
+            out["problems"].append(f"the LP reaches xf at {f:g}·tf (residual {s:.1e}; not "
+                                   f"separated at {', '.join(f'{u:g}' for u in unseparated)}·tf)")
         # (c) brute force
         n = len(x0)
         if brute and n <= 3:

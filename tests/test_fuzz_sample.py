@@ -303,3 +303,22 @@ def test_weak_arcs_at_the_start_are_dropped_together():
     x = fuzz.resimulate(np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]), sol.levels,
                         sol.control.edges)
     assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
+
+
+def test_the_separation_check_does_not_separate_what_it_cannot_resolve():
+    """An independent review's two reproducers of a reachable target called separated: an
+    oscillation of 20 000 periods whose sign changes the samples alias away (the target at
+    0.999999 of the boundary), and e^{AT}x0 computed with cancellation at ‖x0‖ = 1e20
+    (xf = e^{AT}x0 is reached by u ≡ 0)."""
+    w = 2 * np.pi * 20000
+    fast = fuzz.separation_gap(np.array([[0.0, w], [-w, 0.0]]), np.array([0.0, 1.0]),
+                               np.zeros(2), np.array([0.0, 0.999999 * 2 / np.pi]), -1.0, 1.0,
+                               1.0, np.array([0.0, 1.0]))
+    assert fast is None or fast <= fuzz.SEPARATED
+    A, B = np.array([[5.0, 1e3], [0.0, -5.0]]), np.array([0.0, 1.0])
+    stable = np.linalg.eig(A)[1][:, 1].real
+    x0 = 1e20 * stable / np.linalg.norm(stable)
+    left = np.linalg.eig(A.T)[1][:, np.argmax(np.linalg.eig(A.T)[0].real)].real
+    xf = expm(A * 5.0) @ x0  # reached by u = 0 (up to this product's own rounding)
+    gap = fuzz.separation_gap(A, B, x0, xf, -1.0, 1.0, 5.0, left)
+    assert gap is None or gap <= fuzz.SEPARATED

@@ -123,3 +123,17 @@ def test_problems_at_the_same_parameters_share_their_compiled_dynamics():
     assert first.dynamics is again.dynamics and other.dynamics is not first.dynamics
     assert bangbang.solve(again).final_time == bangbang.solve(first).final_time
     assert bangbang.solve(other).final_time > bangbang.solve(first).final_time  # held back
+
+
+def test_fractional_powers_keep_numpys_field():
+    """An independent review's reproducer: x' = v, v' = −|v^1.5| + u.  On Python floats
+    (−0.1)**1.5 is complex and abs() of it real again, so the scalar field silently went on
+    past v < 0 where numpy gives NaN (and sympy's Jacobian has re() and im(), which math
+    lacks).  Such a field is not compiled to scalars: the arc fails as with numpy."""
+    x, v = sympy.symbols("x v", real=True)
+    dyn = SymbolicDynamics.from_expressions([x, v], U, [v, -sympy.Abs(v**1.5) + U])
+    assert dyn._fast_field(False) is None and dyn._fast_field(True) is None
+    with np.errstate(all="ignore"), pytest.raises(IntegrationError):
+        dyn._arc(np.array([0.0, 0.5]), -1.0, 2.0, False)
+    hard = bangbang.models.get("hard-spring").problem().dynamics
+    assert hard._fast_field(True) is not None  # integer powers: compiled

@@ -322,3 +322,25 @@ def test_states_in_units_far_apart_keep_the_heuristic_ranking(s):
     sol = bangbang.solve(problem)
     assert sol.success and sol.init["method"] == "heuristic" and sol.init.attempts == 1
     assert sol.final_time == pytest.approx(4.21786651, rel=1e-8)  # the benchmark's time
+
+
+def test_a_miss_in_a_state_of_small_units_is_not_hidden_by_the_norm():
+    """The benchmark with x1 in units 1e-7 and v2 in units 1e7 (‖xf‖ = 1e7): a target moved
+    in v2 by 1e-3 — 7e-11 of ‖xf‖, inside the norm's tolerance, but ten thousand times v2's
+    own motion here — is not reached by the optimal control of the unmoved target, and the
+    certificate says so state by state (a one-switch control at tf = 5.60 had been certified
+    global this way, against the optimum's 4.22)."""
+    from bangbang.solver.certificate import certify
+
+    base = bangbang.models.two_mass_spring()
+    T = np.diag([1e7, 1.0, 1.0, 1e-7])
+    A, B = T @ base.A @ np.linalg.inv(T), T @ base.B
+    exact = bangbang.TimeOptimalProblem(A, B, T @ base.x0, T @ base.xf, umax=1.0)
+    sol = bangbang.solve(exact)
+    assert sol.success
+    moved = bangbang.TimeOptimalProblem(A, B, T @ base.x0, T @ base.xf + [0, 0, 0, 1e-3],
+                                        umax=1.0)
+    passed = certify(exact, sol.levels, sol.switch_times, sol.final_time)
+    refused = certify(moved, sol.levels, sol.switch_times, sol.final_time)
+    assert passed.passed and not refused.passed
+    assert any("in state x4" in reason for reason in refused.reasons), refused.reasons

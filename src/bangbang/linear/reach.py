@@ -38,7 +38,7 @@ def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
     norm_A = float(np.linalg.norm(problem.A, 1))
     bound = float(np.max(np.abs(np.concatenate([np.atleast_1d(problem.umin),
                                                 np.atleast_1d(problem.umax)]))))
-    for index, (value, w) in enumerate(zip(eigenvalues, left.T, strict=True)):
+    for value, w in zip(eigenvalues, left.T, strict=True):
         # a rigid body in non-modal coordinates has eigenvalues ±sqrt(eps)·scale from its
         # defective zero pair: rates below 1e-6·scale are not trusted as unstable modes
         if abs(value.imag) > 1e-12 * scale or not value.real > 1e-6 * scale:
@@ -53,10 +53,14 @@ def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
         # other eigenvalues; times a start or a target of 1e22 (fuzz seed 837: an unstable
         # mode at 9.6/s over 5.6 s) that error was all of yf = -1.2e7, and a reachable target
         # was called unreachable
-        others = np.delete(eigenvalues, index)
-        gap = float(np.min(np.abs(others - value))) if others.size else scale
+        # (the gap alone understates it for a non-normal A, where sep ≪ gap: an independent
+        # review's reproducer, a reachable target called unreachable; Stewart's bound
+        # 2‖E‖/sep, with sep = σ_min(T22 − λI) of the Schur form with λ deflated first)
+        separation = _deflated_separation(problem.A.T, rate, scale)
+        if separation is None:
+            continue  # λ not simple to working accuracy: no claim from this mode
         residual = float(np.linalg.norm(w @ problem.A - rate * w)) + eps * norm_A
-        error = 10.0 * (residual / max(gap, eps * scale) + len(w) * eps)
+        error = 10.0 * (2.0 * residual / max(separation, eps * scale) + len(w) * eps)
         noise = error * (float(np.abs(problem.x0).sum()) + float(np.abs(problem.xf).sum())
                          + float(np.abs(problem.B).sum()) * bound / rate)
         margin = 1e-9 * max(abs(y0), abs(yf), abs(high), abs(low), 1e-300) + noise
@@ -66,6 +70,25 @@ def unreachable_reason(problem: TimeOptimalProblem) -> str | None:
                     f"[{low:.4g}, {high:.4g}] against its own growth, whatever the time; "
                     "raise the control bound, or move the start or the target")
     return None
+
+
+def _deflated_separation(M: np.ndarray, value: float, scale: float) -> float | None:
+    """``sep(λ, rest) = σ_min(T22 − λI)`` for the real eigenvalue ``λ`` of ``M`` moved to
+    the top of a real Schur form (None when it does not deflate alone: not simple)."""
+    from scipy.linalg import schur
+
+    n = M.shape[0]
+    if n == 1:
+        return scale
+    tol = 1e-9 * scale
+    try:
+        T, _, chosen = schur(M, output="real",
+                             sort=lambda re, im: abs(re - value) <= tol and abs(im) <= tol)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if chosen != 1:
+        return None
+    return float(np.linalg.svd(T[1:, 1:] - value * np.eye(n - 1), compute_uv=False)[-1])
 
 
 def held_at_rest(problem: TimeOptimalProblem) -> bool:

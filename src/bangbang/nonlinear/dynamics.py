@@ -53,6 +53,36 @@ def _dop853(field: Callable, y0: np.ndarray, duration: float) -> np.ndarray:
     return np.array(y, dtype=float)
 
 
+#: Functions the scalar (``math``) field may contain: each raises where numpy returns NaN
+#: or inf (a domain error, an overflow), so the field falls back to numpy's values.
+_SCALAR_FUNCTIONS = frozenset({"sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh",
+                               "tanh", "exp", "log", "Abs"})
+
+
+def _scalar_safe(symbolic: tuple) -> bool:
+    """Whether the field and its Jacobian evaluate on Python floats as numpy evaluates them.
+
+    Python's ``**`` of a negative float to a fractional power is a complex number, where
+    numpy gives NaN, and ``abs`` of it is real again: ``Abs(v**1.5)`` silently took a value
+    on the scalar path (an independent review's reproducer).  Powers must have integer
+    exponents or ``±1/2`` (printed as ``math.sqrt``, which raises on negatives); sympy's
+    ``re`` and ``im`` (in Jacobians of such powers), ``sign`` and the like are not in
+    ``math`` at all.  Anything else keeps numpy's field."""
+    import sympy
+
+    _, _, rhs, jac = symbolic
+    half = sympy.Rational(1, 2)
+    for expression in [*rhs, *list(jac)]:
+        expression = sympy.sympify(expression)
+        for power in expression.atoms(sympy.Pow):
+            if not (power.exp.is_integer or power.exp in (half, -half)):
+                return False
+        for function in expression.atoms(sympy.Function):
+            if type(function).__name__ not in _SCALAR_FUNCTIONS:
+                return False
+    return True
+
+
 class SymbolicDynamics:
     """Compiled vector field, Jacobian, input field and Lie bracket of a :class:`NonlinearModel`.
 
@@ -266,7 +296,9 @@ class SymbolicDynamics:
         if with_stm in self._fast:
             return self._fast[with_stm]
         fast = None
-        if self._symbolic is not None and self._restriction is not None:
+        if self._symbolic is not None and not _scalar_safe(self._symbolic):
+            pass  # numpy's field: math would differ (see _scalar_safe)
+        elif self._symbolic is not None and self._restriction is not None:
             fast = self._restricted_field(with_stm)
         elif self._symbolic is not None:
             import sympy
@@ -339,7 +371,7 @@ class SymbolicDynamics:
         def field(t, y):
             try:
                 return fast(y, level)
-            except (ArithmeticError, ValueError, TypeError):
+            except (ArithmeticError, ValueError, TypeError, NameError):
                 # math raises where numpy returns inf or nan (exp(1000), log(-1), a power
                 # that is complex): numpy's values, which the integrator then judges
                 return generic(y)

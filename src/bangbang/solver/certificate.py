@@ -398,6 +398,15 @@ def _refute_weak_arcs(problem: Problem, levels, switch_times, final_time: float,
         except (SolveError, ValueError, np.linalg.LinAlgError):  # an unfollowable structure
             continue
         if trial.converged and trial.final_time < final_time * (1 - 1e-12):
+            # faster only if it reaches the target by the certificate's own test, state by
+            # state (scaled units: a "converged" one-switch trial missed v2 by 0.53, a million
+            # times its motion, and refuted the benchmark's optimum)
+            edges = np.concatenate([[0.0], trial.switch_times, [trial.final_time]])
+            context = problem.dynamics.pontryagin(problem.x0, trial.levels, edges)
+            missed: list[str] = []
+            _check_boundary(problem, context, np.asarray(trial.levels), missed)
+            if missed:
+                continue
             shooting = trial
             break
     if shooting is None:
@@ -528,6 +537,21 @@ def _check_boundary(problem: Problem, context, levels, reasons: list[str]) -> fl
         reasons.append(
             f"the control does not reach the target ({what} = {boundary_residual:.1e})"
         )
+    elif problem.target is None:
+        # and state by state, against how far each state moves: with states in units 1e14
+        # apart (the benchmark with x1 in 1e-7 and v2 in 1e7) a miss of 0.07 is 7e-9 of
+        # ‖xf‖ = 1e7 but a million times v2's whole excursion, and a one-switch control at
+        # tf = 5.60 was certified global against the optimum's 4.22
+        nodes = np.asarray(context.nodes, dtype=float)
+        excursion = np.max(np.abs(nodes - problem.x0), axis=0)
+        scale = np.maximum(np.maximum(excursion, np.abs(problem.xf - problem.x0)), 1e-12 * size)
+        miss = np.abs(nodes[-1] - problem.xf)
+        worst = int(np.argmax(miss / scale))
+        if miss[worst] > BOUNDARY_TOL * scale[worst]:
+            name = problem.state_names[worst] if problem.state_names else f"x{worst + 1}"
+            reasons.append(
+                f"the control does not reach the target in state {name}: it misses by "
+                f"{miss[worst]:.1e}, against a motion of {scale[worst]:.1e} of that state")
     at_bound = (levels == problem.umax) | (levels == problem.umin)
     off_bounds = [k + 1 for k in np.flatnonzero(~at_bound.reshape(len(levels), -1).all(axis=1))]
     if off_bounds:
