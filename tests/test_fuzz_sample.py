@@ -287,14 +287,17 @@ def test_a_separating_direction_decides_a_faster_reach_in_a_thin_set():
         assert later <= 0
 
 
-def test_weak_arcs_at_the_start_are_dropped_together():
+@pytest.mark.parametrize("seed", [1332, 1925])
+def test_weak_arcs_at_the_start_are_dropped_together(seed):
     """Fuzz seed 1332 (eight oscillatory states, a target on a switching surface, rest to
     rest): the LP's extremal had three arcs of 1e-4 to 2e-3 s at the start with |φ| at
     4e-14 to 8e-13 of ‖λ‖‖b‖.  The weak-arc trial took the weakest (the third) out with the
     long arc after it, found nothing faster, and the extremal was certified global at
     tf = 2.4192666, later than the bang-bang control the target was built from (2.4164873).
-    The trial now also drops the first one, two or three arcs: the constructing time."""
-    p = fuzz.generate(1332)
+    The trial now also drops the first one, two or three arcs: the constructing time.
+    Seed 1925 (four states) was certified at 0.0523250 against its construction's 0.0520896
+    the same way."""
+    p = fuzz.generate(seed)
     problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     sol = bangbang.solve(problem)
