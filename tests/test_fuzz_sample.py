@@ -243,12 +243,15 @@ def test_a_chattering_lp_dual_does_not_overrun_the_budget(budget):
     the arcs' signs were taken by one expm per arc in a single step the clock could not
     interrupt (the solve took 32.3 s against its 30 s budget); then single LP solves on
     refined grids of 8000 cells took up to 1 s (2 s under load, 5 s over the budget).
-    HiGHS now gets the time left as its own limit."""
+    HiGHS now gets the time left as its own limit.  And the dual's 23 654 switches on 8 252
+    cells went on to Newton, whose first residual ran 15 s past the budget (CI's slow run):
+    a structure with more switches than cells is refused, with a message."""
     p = fuzz.generate(376)
     problem = bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
                                           p["xf"], umax=p["umax"], umin=p["umin"])
     sol = bangbang.solve(problem, time_budget=budget)
-    assert sol.solve_time <= budget and sol.stopped_by_budget
+    assert not sol.success and sol.solve_time <= budget
+    assert sol.stopped_by_budget or "chatters" in sol.message, sol.message
 
 
 def test_a_target_far_out_along_fast_modes_is_not_called_unreachable_by_rounding():

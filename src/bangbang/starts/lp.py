@@ -260,6 +260,14 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         else:
             continue
         break
+    if len(guess.switch_times) > len(grid) - 1:
+        # more switches than cells: the dual chatters at a mode the grid cannot resolve, and
+        # Newton on it is hopeless (fuzz seed 376: 23 654 switches over 74 520 s from 8 252
+        # cells; its first residual alone ran 15 s past the budget)
+        raise SolveError(f"the LP dual's switching function changes sign "
+                         f"{len(guess.switch_times)} times on a grid of {len(grid) - 1} cells "
+                         f"(T = {upper:.4g} s): it chatters at a mode the grid does not resolve, "
+                         "so it gives no structure; give a guess, or rescale the model")
     info = {"cells": len(grid) - 1, "grid_final_time": upper, "lp_solves": solves,
             "refinements": refinements,
             **({} if costate0 is None else {"costate0": [float(v) for v in costate0]})}
