@@ -15,6 +15,7 @@ switch time; the exact Jacobian of the state BVP comes from the state-transition
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 
@@ -270,8 +271,6 @@ class NonlinearModel:
         them: sympy's substitution and compilation took 40–160 ms a problem (the hard spring),
         and the arcs' scalar field 60 ms more on first use.  The last
         :data:`_DYNAMICS_CACHE_SIZE` parameter sets are kept."""
-        import threading
-
         key = tuple(sorted((str(k), float(v)) for k, v in subs.items()))
         cache = self.__dict__.setdefault("_compiled", OrderedDict())
         lock = self.__dict__.setdefault("_compiled_lock", threading.Lock())

@@ -115,17 +115,7 @@ def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None,
     """
     n = problem.n
     switches = n - 1 if switches is None else int(switches)
-    rigid = rigid_body_time(problem)
-    if rigid is not None:
-        base, sign = rigid
-        signs = [sign]
-    else:
-        rates = np.abs(np.linalg.eigvals(problem.A))
-        # a multiple zero eigenvalue splits by ~sqrt(eps)·‖A‖ in rounding (a rigid body in
-        # non-modal coordinates: ±2.6e-9), which is no time scale: relative, not absolute
-        rates = rates[rates > 1e-6 * max(float(np.max(rates, initial=0.0)), 1e-300)]
-        base = 1.0 / float(np.min(rates)) if rates.size else 1.0
-        signs = [1.0, -1.0]
+    base, signs = _base_time(problem)
     guesses = []
     for factor in factors:
         final_time = base * factor
@@ -134,6 +124,19 @@ def heuristic_guesses(problem: TimeOptimalProblem, switches: int | None = None,
             levels = _alternating(sign, switches + 1, problem.umax, problem.umin)
             guesses.append(BangBang.from_valid(levels, times, final_time))  # valid by construction
     return [guesses[k] for k in np.argsort(_newton_distances(problem, guesses), kind="stable")]
+
+
+def _base_time(problem: TimeOptimalProblem) -> tuple[float, list[float]]:
+    """The heuristic's time scale and first signs: the rigid-body time and its sign, or the
+    slowest time constant with both signs."""
+    rigid = rigid_body_time(problem)
+    if rigid is not None:
+        return rigid[0], [rigid[1]]
+    rates = np.abs(np.linalg.eigvals(problem.A))
+    # a multiple zero eigenvalue splits by ~sqrt(eps)·‖A‖ in rounding (a rigid body in
+    # non-modal coordinates: ±2.6e-9), which is no time scale: relative, not absolute
+    rates = rates[rates > 1e-6 * max(float(np.max(rates, initial=0.0)), 1e-300)]
+    return (1.0 / float(np.min(rates)) if rates.size else 1.0), [1.0, -1.0]
 
 
 def newton_length(problem: Problem, guess: BangBang) -> float:

@@ -17,7 +17,7 @@ from ..linear.pontryagin import sample_powers
 from ..linear.problem import TimeOptimalProblem
 from ..nonlinear.problem import NonlinearProblem
 from .base import NoCandidate, SolveFunction, Start, StartStrategy
-from .heuristic import heuristic_guesses
+from .heuristic import _TIME_FACTORS, _base_time, heuristic_guesses
 from .linearisation import (
     ARC_STARTS,
     arc_optimisation_start,
@@ -157,7 +157,8 @@ def _single_arc_guesses(problem: TimeOptimalProblem) -> list[BangBang]:
     longest time (evenly spaced guesses only offer ``T`` at one to three times the slowest
     time constant; fuzz seed 152 reaches its target at a quarter of it).  The states along
     each arc come from one arc map and its powers."""
-    longest = max(g.final_time for g in heuristic_guesses(problem, switches=0))
+    # the heuristic's longest time, without ranking its guesses (seven Newton steps) for it
+    longest = _base_time(problem)[0] * max(_TIME_FACTORS)
     if not (np.isfinite(longest) and longest > 0):
         return []
     n, count = problem.n, _SINGLE_ARC_SAMPLES
