@@ -6,6 +6,7 @@ from scipy.integrate import solve_ivp
 
 import bangbang
 from bangbang.solver.certificate import certify
+from bangbang.solver.shooting import shoot
 
 
 @pytest.fixture(scope="module")
@@ -57,12 +58,17 @@ def test_reaching_the_target_is_not_enough():
     """From (3, 0) one switch reaches the origin, but the last arc spans more than π, so φ has
     an extra zero inside it: the certificate must refuse (the optimum has two switches)."""
     problem = _oscillator(3.0)
-    guess = bangbang.BangBang([1, -1], [2.6], 7.6)
-    sol = bangbang.solve(problem, guess)
-    assert sol.converged and sol.residual_norm < 1e-12
-    assert not sol.success and sol.status == 1
-    assert any("wrong sign on arc 2" in r for r in sol.certificate.reasons)
-    assert sol.certificate.sign_margin < 0
+    extremal = shoot(problem, [1, -1], [2.6], 7.6)
+    assert extremal.converged and extremal.residual_norm < 1e-12
+    cert = certify(problem, extremal.levels, extremal.switch_times, extremal.final_time)
+    assert not cert.passed
+    assert any("wrong sign on arc 2" in r for r in cert.reasons)
+    assert cert.sign_margin < 0
+    # the solver goes on from the certificate's violation to the two-switch optimum
+    sol = bangbang.solve(problem, bangbang.BangBang([1, -1], [2.6], 7.6))
+    assert sol.success and sol.init.details.get("repaired")
+    assert len(sol.switch_times) == 2 and sol.final_time < extremal.final_time
+    assert sol.final_time == pytest.approx(bangbang.solve(problem).final_time, rel=1e-12)
 
 
 def test_a_control_that_misses_the_target_is_not_certified():
@@ -82,3 +88,14 @@ def test_certificate_json_fields(reference_solution):
     data = reference_solution.certificate.to_dict()
     assert set(data) >= {"passed", "scope", "costate0", "reasons"}
     assert data["passed"] is True and len(data["costate0"]) == 4
+
+
+@pytest.mark.parametrize("v0", [0.3, 1.3, 3.7])
+def test_a_state_that_moves_and_comes_back_is_reached(v0):
+    """x'' + x = u from (0, v0) to (0, −v0): one arc of u = −1 for tf = 2·atan(v0) (the circle
+    about (−1, 0) through both points).  x leaves 0 and returns to it, so at the nodes (x0
+    and x(tf)) it never moved: against that "motion" a rounding miss of 3e-17 was refused."""
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [0, v0], [0, -v0])
+    sol = bangbang.solve(problem)
+    assert sol.success and len(sol.switch_times) == 0, sol.message
+    assert sol.final_time == pytest.approx(2 * np.arctan(v0), rel=1e-13)

@@ -40,3 +40,20 @@ def test_value_at_every_arc_midpoint(durations):
     levels = np.resize([2.0, -0.5], len(durations))
     u = BangBang(levels, edges[1:-1], edges[-1])
     np.testing.assert_array_equal(u(0.5 * (edges[1:] + edges[:-1])), levels)
+
+
+def test_a_pulse_near_an_arc_end_is_taken_to_it():
+    """A violation one sample short of tf: without ``snap`` a sliver of the arc's own level
+    is left after the pulse; with it the last arc changes level (one switch, not two)."""
+    from bangbang.core.control import insert_pulses
+
+    control = BangBang([-1, 1], [0.5], 2.0)
+    spans = [(1, 1.7, 1.99)]
+    plain = insert_pulses(control, spans, 1.0, -1.0)
+    assert list(plain.levels) == [-1, 1, -1, 1] and plain.switch_times[-1] < 2.0
+    snapped = insert_pulses(control, spans, 1.0, -1.0, snap=0.01)
+    assert list(snapped.levels) == [-1, 1, -1]
+    np.testing.assert_allclose(snapped.switch_times, [0.5, 1.7])
+    # at the arc's start: the pulse joins the previous arc (its switch moves later)
+    early = insert_pulses(control, [(1, 0.505, 0.9)], 1.0, -1.0, snap=0.01)
+    assert list(early.levels) == [-1, 1] and early.switch_times[0] == pytest.approx(0.9)

@@ -119,7 +119,7 @@ def test_problems_at_the_same_parameters_share_their_compiled_dynamics():
     object (and the same answer), other values their own."""
     model = bangbang.NonlinearModel("spring", ["x", "v"], "u", ["v", "-k*x - x**3 + u"],
                                     {"k": 1.0}, [0, 0], [1, 0])
-    first, again, other = model.problem(), model.problem(), model.problem(k=2.0)
+    first, again, other = model.problem(), model.problem(), model.problem(k=2.5)
     assert first.dynamics is again.dynamics and other.dynamics is not first.dynamics
     assert bangbang.solve(again).final_time == bangbang.solve(first).final_time
     assert bangbang.solve(other).final_time > bangbang.solve(first).final_time  # held back

@@ -12,8 +12,9 @@ from scipy.linalg import expm
 
 import bangbang
 from bangbang.solver import second_order
+from bangbang.solver.certificate import certify
 from bangbang.solver.second_order import induced_hessian, second_order_check
-from bangbang.solver.shooting import end_conditions
+from bangbang.solver.shooting import end_conditions, shoot
 
 
 @pytest.fixture(scope="module")
@@ -192,8 +193,9 @@ def test_the_one_switch_oscillator_extremal_fails_on_the_strict_bang_bang_proper
     """From (3, 0) one switch reaches the origin (cone {0}, regular Jacobian), but φ has an
     extra zero on the last arc: the reduced form must not pass it."""
     p = _oscillator(3.0)
-    sol = bangbang.solve(p, bangbang.BangBang([1, -1], [2.6], 7.6))
-    ssc = second_order_check(p, sol.levels, sol.switch_times, sol.final_time, sol.certificate)
+    sol = shoot(p, [1, -1], [2.6], 7.6)  # a solve would repair it to the optimum
+    cert = certify(p, sol.levels, sol.switch_times, sol.final_time)
+    ssc = second_order_check(p, sol.levels, sol.switch_times, sol.final_time, cert)
     assert ssc["cone_dimension"] == 0 and ssc["jacobian_condition"] < 10
     assert not ssc["passed"] and any("strict bang-bang" in r for r in ssc["reasons"])
 

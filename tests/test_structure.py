@@ -12,6 +12,7 @@ from scipy.optimize import linprog
 
 import bangbang
 from bangbang.solver.continuation import continuation, sweep
+from bangbang.solver.shooting import shoot
 
 MODEL = bangbang.models.get("two-mass-spring")
 D_STAR = (2 * np.pi / np.sqrt(2)) ** 2 / 2  # rigid-body time 2 sqrt(2d) = two periods
@@ -93,9 +94,14 @@ def test_oscillator_from_far_away_has_more_switches_than_states(x0, switches):
 
 def test_a_user_structure_with_too_few_switches_is_never_passed_off_as_optimal():
     problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [3, 0], [0, 0])
+    extremal = shoot(problem, [1, -1], [2.6], 7.6)  # converges, to a wrong extremal
     sol = bangbang.solve(problem, bangbang.BangBang([1, -1], [2.6], 7.6))
-    assert sol.converged and not sol.success and sol.certificate.violations
-    assert bangbang.solve(problem).final_time < sol.final_time  # the optimum is faster
+    optimum = bangbang.solve(problem)
+    assert extremal.converged and optimum.final_time < extremal.final_time
+    # either refused, or repaired to the optimum's structure: never certified as it was
+    assert not sol.success or (len(sol.switch_times) == len(optimum.switch_times) == 2
+                               and sol.final_time == pytest.approx(optimum.final_time,
+                                                                   rel=1e-12))
 
 
 @pytest.mark.parametrize("name", ["two-mass-spring", "hard-spring"])

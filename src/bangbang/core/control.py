@@ -303,8 +303,15 @@ def merge_short_arcs(control: BangBang, shortest: float) -> BangBang | None:
     return BangBang(levels, edges[1:-1], control.final_time)
 
 
-def insert_pulses(control: BangBang, violations, umax: float, umin: float) -> BangBang:
-    """Insert a pulse of the other level on each ``(arc, first, last)`` span."""
+def insert_pulses(control: BangBang, violations, umax: float, umin: float,
+                  snap: float = 0.0) -> BangBang:
+    """Insert a pulse of the other level on each ``(arc, first, last)`` span.
+
+    A span within ``snap`` of its arc's length from an end of the arc is taken to that end:
+    the pulse then moves the switch there (or replaces the first or last arc) instead of
+    leaving a sliver of the arc's own level beside it.  The certificate samples only inside
+    the arcs, so a violation running up to ``tf`` is reported one sample short of it.
+    """
     edges = control.edges
     pieces = [(float(level), float(a), float(b))
               for level, a, b in zip(control.levels, edges[:-1], edges[1:], strict=True)]
@@ -320,11 +327,23 @@ def insert_pulses(control: BangBang, violations, umax: float, umin: float) -> Ba
             if last - first < 1e-3 * length:  # a touch: open a narrow pulse around it
                 first, last = first - 5e-3 * length, last + 5e-3 * length
             first, last = max(first, cursor + 1e-3 * length), min(last, end - 1e-3 * length)
+            if first - cursor <= snap * length:
+                first = cursor
+            if end - last <= snap * length:
+                last = end
             if last <= first:
                 continue
             arcs += [(level, cursor, first), (other, first, last)]
             cursor = last
         arcs.append((level, cursor, end))
-    levels = [a[0] for a in arcs]
-    times = [a[1] for a in arcs[1:]]
+    merged: list[list[float]] = []
+    for level, start, end in arcs:
+        if end <= start:
+            continue
+        if merged and merged[-1][0] == level:
+            merged[-1][2] = end
+        else:
+            merged.append([level, start, end])
+    levels = [a[0] for a in merged]
+    times = [a[1] for a in merged[1:]]
     return BangBang(levels, times, control.final_time)

@@ -257,6 +257,8 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
     edges = np.concatenate([[0.0], switch_times, [final_time]])
     reasons: list[str] = []
     boundary_residual = _check_boundary(problem, context, levels, reasons)
+    reached = not reasons and problem.target is None  # then checked state by state, below
+    state_reason_at = len(reasons)
     durations = np.diff(edges)
     for k in np.flatnonzero(durations < resolved_arc(tol) * final_time):
         reasons.append(f"arc {k + 1} lasts {durations[k]:.1e} s, below the time resolution "
@@ -266,6 +268,8 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                                reasons)
     costate0 = costates.costate0
     groups = context.sample(costate0)
+    if reached and (state_reason := _check_each_state(problem, context, groups)):
+        reasons.insert(state_reason_at, state_reason)
     expected = _expected_signs(problem, levels)
     scale, max_abs_h, singular = _check_hamiltonian(problem, groups, reasons, context.nodes,
                                                     levels)
@@ -405,7 +409,8 @@ def _refute_weak_arcs(problem: Problem, levels, switch_times, final_time: float,
             context = problem.dynamics.pontryagin(problem.x0, trial.levels, edges)
             missed: list[str] = []
             _check_boundary(problem, context, np.asarray(trial.levels), missed)
-            if missed:
+            if missed or _check_each_state(problem, context,
+                                           context.sample(np.zeros(problem.n))):
                 continue
             shooting = trial
             break
@@ -527,7 +532,8 @@ def _solve_interior_equilibrium(problem: Problem) -> bool:
 
 
 def _check_boundary(problem: Problem, context, levels, reasons: list[str]) -> float:
-    """``‖x(tf) − xf‖`` (the target must be reached) and every arc at a bound."""
+    """``‖x(tf) − xf‖`` (the target must be reached) and every arc at a bound (state by state:
+    :func:`_check_each_state`)."""
     boundary_residual = float(np.linalg.norm(end_conditions(problem, context.nodes[-1])))
     # relative to the states' own size (not to 1): a tiny maneuver is not reached by being small
     aim = float(np.linalg.norm(problem.xf)) if problem.target is None else problem.target.scale
@@ -537,21 +543,6 @@ def _check_boundary(problem: Problem, context, levels, reasons: list[str]) -> fl
         reasons.append(
             f"the control does not reach the target ({what} = {boundary_residual:.1e})"
         )
-    elif problem.target is None:
-        # and state by state, against how far each state moves: with states in units 1e14
-        # apart (the benchmark with x1 in 1e-7 and v2 in 1e7) a miss of 0.07 is 7e-9 of
-        # ‖xf‖ = 1e7 but a million times v2's whole excursion, and a one-switch control at
-        # tf = 5.60 was certified global against the optimum's 4.22
-        nodes = np.asarray(context.nodes, dtype=float)
-        excursion = np.max(np.abs(nodes - problem.x0), axis=0)
-        scale = np.maximum(np.maximum(excursion, np.abs(problem.xf - problem.x0)), 1e-12 * size)
-        miss = np.abs(nodes[-1] - problem.xf)
-        worst = int(np.argmax(miss / scale))
-        if miss[worst] > BOUNDARY_TOL * scale[worst]:
-            name = problem.state_names[worst] if problem.state_names else f"x{worst + 1}"
-            reasons.append(
-                f"the control does not reach the target in state {name}: it misses by "
-                f"{miss[worst]:.1e}, against a motion of {scale[worst]:.1e} of that state")
     at_bound = (levels == problem.umax) | (levels == problem.umin)
     off_bounds = [k + 1 for k in np.flatnonzero(~at_bound.reshape(len(levels), -1).all(axis=1))]
     if off_bounds:
@@ -559,6 +550,28 @@ def _check_boundary(problem: Problem, context, levels, reasons: list[str]) -> fl
             f"arcs {off_bounds} are not at a control bound: the control is not bang-bang"
         )
     return boundary_residual
+
+
+def _check_each_state(problem: Problem, context, groups) -> str | None:
+    """The end condition state by state, against how far each state moves on the sampled
+    trajectory: with states in units 1e14 apart (the benchmark with x1 in 1e-7 and v2 in
+    1e7) a miss of 0.07 is 7e-9 of ‖xf‖ = 1e7 but a million times v2's whole excursion, and a
+    one-switch control at tf = 5.60 was certified global against the optimum's 4.22.  The
+    excursion is taken over the samples, not the switch states alone: a one-arc optimum of
+    an oscillator returns its velocity to 0, and at the nodes v never moved."""
+    nodes = np.asarray(context.nodes, dtype=float)
+    size = max(maneuver_size(problem), float(np.linalg.norm(problem.xf)))
+    excursion = np.max(np.abs(nodes - problem.x0), axis=0)
+    for g in groups:
+        excursion = np.maximum(excursion, np.max(np.abs(g.states - problem.x0), axis=(0, 1)))
+    scale = np.maximum(np.maximum(excursion, np.abs(problem.xf - problem.x0)), 1e-12 * size)
+    miss = np.abs(nodes[-1] - problem.xf)
+    worst = int(np.argmax(miss / scale))
+    if miss[worst] <= BOUNDARY_TOL * scale[worst]:
+        return None
+    name = problem.state_names[worst] if problem.state_names else f"x{worst + 1}"
+    return (f"the control does not reach the target in state {name}: it misses by "
+            f"{miss[worst]:.1e}, against a motion of {scale[worst]:.1e} of that state")
 
 
 class _Costates(NamedTuple):
