@@ -301,3 +301,33 @@ def test_a_refused_extremal_with_short_arcs_is_pruned_to_the_optimum():
     assert "pruned_arc" in sol.init and len(sol.switch_times) == 0
     assert sol.levels[0] == data["umin"]
     assert sol.final_time == pytest.approx(data["construct_time"], rel=1e-12)
+
+
+@pytest.mark.parametrize("omega", [1.0, np.sqrt(2.0), 3.0])
+def test_a_rest_to_rest_move_to_the_one_arc_turning_point_is_an_abnormal_optimum(omega):
+    """x'' + ω²x = u from rest to (2/ω², 0): u = +1 for half a period, tf = π/ω (the largest x
+    any control reaches by then is (1 − cos ωT)/ω², whose growth stops at T = π/ω).  φ ∝
+    sin(ω(tf − t)) vanishes at 0 and tf and λ(tf) ⟂ f(tf), so no λ has H = 1 + λᵀf = 0: the
+    multiplier is abnormal (λ0 = 0).  Both were refused ("no member of the family has the
+    right signs"), and the nonlinear solves that start from such a linearisation ran on."""
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-omega**2, 0]], [0, 1], [0, 0],
+                                          [2 / omega**2, 0])
+    sol = bangbang.solve(problem)
+    assert sol.success and sol.certificate.abnormal and sol.certificate.scope == "global"
+    assert len(sol.switch_times) == 0
+    assert sol.final_time == pytest.approx(np.pi / omega, rel=1e-12)
+    assert reaches_target(problem, sol.control)
+    assert not reachable_on_a_grid(problem, 0.99 * sol.final_time)
+    assert sol.to_dict()["certificate"]["abnormal"] is True
+
+
+def test_an_abnormal_multiplier_does_not_pass_a_one_arc_control_past_its_turning_point():
+    """u = +1 from rest for 3π/2 ends at (1, −1) (ω = 1), but φ ∝ sin(tf − t) changes sign
+    inside the arc: neither a normal nor an abnormal multiplier has the right signs (a switch
+    reaches (1, −1) sooner)."""
+    from bangbang.solver.certificate import certify
+
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [0, 1], [0, 0], [1, -1])
+    cert = certify(problem, [1.0], [], 1.5 * np.pi)
+    assert not cert.passed and not cert.abnormal
+    assert bangbang.solve(problem).final_time < 1.5 * np.pi

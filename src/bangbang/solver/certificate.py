@@ -110,6 +110,10 @@ class Certificate:
         :func:`solve` for nonlinear problems, None otherwise (JSON ``second_order`` only when
         set).  When it passed, its ``statement`` says the control is a strict strong local
         minimum; ``scope`` is unchanged.
+    abnormal : bool
+        Whether the multiplier is abnormal (``λ0 = 0``: ``H = λᵀf`` vanishes without the
+        cost term), because no normal one (``H = 1 + λᵀf = 0``) has the right signs (JSON
+        ``abnormal``, only when True).
     faster : BangBang or None
         A control that reaches the target sooner, found by dropping an arc whose φ is too
         small against ``‖λ‖‖b‖`` to trust (then ``passed`` is False); internal, not in the JSON.
@@ -135,6 +139,8 @@ class Certificate:
     multipliers: np.ndarray | None = None
     #: the second-order check (:func:`second_order_check`), when one was made
     second_order: dict | None = None
+    #: the multiplier is abnormal (λ0 = 0)
+    abnormal: bool = False
     #: a faster control found when an arc too weak to trust was dropped (then not passed)
     faster: Any = field(default=None, repr=False)
 
@@ -205,6 +211,7 @@ class Certificate:
                if self.multipliers is not None else {}),
             **({"second_order": dict(self.second_order)}
                if self.second_order is not None else {}),
+            **({"abnormal": True} if self.abnormal else {}),
         }
 
 
@@ -272,7 +279,7 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
         reasons.insert(state_reason_at, state_reason)
     expected = _expected_signs(problem, levels)
     scale, max_abs_h, singular = _check_hamiltonian(problem, groups, reasons, context.nodes,
-                                                    levels)
+                                                    levels, abnormal=costates.abnormal)
     sign_margin, violations = _check_signs(context, costate0, groups, levels, expected, scale,
                                            singular, reasons)
     min_slope = _check_switch_slopes(context, costate0, expected, switch_times,
@@ -327,6 +334,7 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
         violations=violations,
         singular_inputs=[int(j) for j in singular] if problem.inputs > 1 else [],
         multipliers=costates.multipliers,
+        abnormal=costates.abnormal,
         faster=faster,
     )
 
@@ -579,6 +587,7 @@ class _Costates(NamedTuple):
     residual: float  #: relative residual of the co-state BVP
     note: str  #: what the statement adds for a degenerate structure
     multipliers: np.ndarray | None  #: ν of λ(tf) = Cᵀν for a target set
+    abnormal: bool = False  #: λ0 = 0: every row is met with a zero right-hand side
 
 
 def _solve_costates(problem: Problem, context, levels, switches: int, final_time: float,
@@ -607,21 +616,37 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
         np.linalg.norm(rows @ costate0 - rhs)
         / (np.linalg.norm(rows, 2) * np.linalg.norm(costate0) + 1.0)
     )
-    if residual > COSTATE_RESIDUAL_TOL:
-        reasons.append(
-            f"the co-state BVP has no solution (relative residual {residual:.1e}): no λ"
-            " makes φ vanish at every switch with H(tf) = 0"
-        )
     note = ""
     null = _null_space_of(rows) if rank < problem.n else np.zeros((problem.n, 0))
-    if null.shape[1] and residual <= COSTATE_RESIDUAL_TOL:
+    normal = residual <= COSTATE_RESIDUAL_TOL
+    if null.shape[1] and normal:
         # fewer independent conditions than states (a degenerate structure): λ(0) ranges over
         # λp + Z c, and the proof needs just one member of that family to satisfy the signs
-        costate0, found = _best_multiplier(context, costate0, null, levels, problem)
-        if found:
+        costate0, normal = _best_multiplier(context, costate0, null, levels, problem)
+        if normal:
             note = (f"; λ(0) is not unique ({null.shape[1]}-dimensional family: the structure "
                     "has fewer switches than generic), and a member satisfying the conditions "
                     "was selected by a linear program")
+    abnormal = False
+    if not normal and null.shape[1] and problem.inputs == 1:
+        # no normal multiplier: an abnormal one (λ0 = 0) is a member of Z alone.  The
+        # oscillator x'' + 2x = u from rest to its one-arc turning point (1, 0): φ ∝
+        # sin(ω(tf − t)) vanishes at 0 and tf, and λ(tf) ⟂ f(tf), so no λ has H = 1 + λᵀf = 0
+        candidate, abnormal = _best_multiplier(context, np.zeros(problem.n), null, levels,
+                                               problem)
+        if abnormal:
+            costate0 = candidate / np.linalg.norm(candidate)
+            residual = float(np.linalg.norm(rows @ costate0) / np.linalg.norm(rows, 2))
+            note = ("; the multiplier is abnormal (λ0 = 0: no λ with H = 1 + λᵀf = 0 has the "
+                    "right signs, and one with H = λᵀf = 0 has): the target lies where the "
+                    "reachable set's boundary stops moving outward, e.g. the turning point of "
+                    "an oscillation driven by one arc")
+    if not normal and not abnormal:
+        if residual > COSTATE_RESIDUAL_TOL:
+            reasons.append(
+                f"the co-state BVP has no solution (relative residual {residual:.1e}): no λ"
+                " makes φ vanish at every switch with H(tf) = 0"
+            )
         else:
             reasons.append(
                 f"{switches} switches leave λ(0) in a {null.shape[1]}-dimensional "
@@ -631,7 +656,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
     if final_map is not None:
         C = problem.target.jacobian(context.nodes[-1])
         multipliers = np.linalg.lstsq(C.T, final_map @ costate0, rcond=None)[0]
-    return _Costates(costate0, residual, note, multipliers)
+    return _Costates(costate0, residual, note, multipliers, abnormal)
 
 
 #: ``max|φ_j|·(umax_j − umin_j)`` (the most input ``j`` can change H by, in H's unit) below
@@ -645,9 +670,14 @@ def _columns(phi: np.ndarray) -> np.ndarray:
 
 
 def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
-                       levels=None) -> tuple[np.ndarray, float, list[int]]:
+                       levels=None, abnormal: bool = False) -> tuple[np.ndarray, float, list[int]]:
     """``max |φ_j|`` per input (the scales of the sign checks), ``max |H|``, which must vanish,
-    and the inputs whose φ vanishes identically (several inputs: singular, not unique)."""
+    and the inputs whose φ vanishes identically (several inputs: singular, not unique).
+
+    An abnormal multiplier (``λ0 = 0``, ``‖λ(0)‖ = 1``) has ``H = λᵀf``, with no 1 to measure
+    it against: each sample's ``|λᵀf|`` is judged against ``‖λ‖‖f‖`` there."""
+    if abnormal:
+        return _check_abnormal_hamiltonian(problem, groups, reasons, levels)
     scale = np.max([np.max(np.abs(_columns(g.phi)), axis=(0, 1)) for g in groups], axis=0)
     singular: list[int] = []
     if problem.inputs == 1:
@@ -691,6 +721,31 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     if h_failed:
         reasons.append(f"H is not identically zero (max |H| = {max_abs_h:.1e})")
     return scale, max_abs_h, singular
+
+
+def _check_abnormal_hamiltonian(problem: Problem, groups, reasons: list[str],
+                                levels) -> tuple[np.ndarray, float, list[int]]:
+    """:func:`_check_hamiltonian` for ``λ0 = 0`` (one input): ``|λᵀf| <= tol·‖λ‖‖f‖``."""
+    scale = np.array([max(float(np.max(np.abs(g.phi))) for g in groups)])
+    if not scale[0] > 0:
+        reasons.append("the switching function vanishes identically (singular arc)")
+        scale = np.ones(1)
+    levels = np.asarray(levels, dtype=float)
+    worst = max_abs_h = 0.0
+    for g in groups:
+        for row, arc in enumerate(g.arcs):
+            if problem.is_linear:
+                f = g.states[row] @ problem.dynamics.A.T + levels[arc] * problem.dynamics.B
+            else:
+                f = problem.dynamics.rhs_many(g.states[row], levels[arc])
+            terms = np.linalg.norm(g.costates[row], axis=-1) * np.linalg.norm(f, axis=-1)
+            max_abs_h = max(max_abs_h, float(np.max(np.abs(g.work[row]))))
+            worst = max(worst, float(np.max(np.abs(g.work[row])
+                                            / np.maximum(terms, 1e-300))))
+    if worst > HAMILTONIAN_TOL:
+        reasons.append(f"H = λᵀf is not identically zero for the abnormal multiplier "
+                       f"(max |λᵀf|/(‖λ‖‖f‖) = {worst:.1e})")
+    return scale, max_abs_h, []
 
 
 def _normal_input(problem: Problem, column: int) -> bool:
