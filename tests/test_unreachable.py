@@ -169,3 +169,18 @@ def test_extreme_time_scales_neither_raise_nor_lose_the_proof():
         problem = bangbang.TimeOptimalProblem([[-rate]], [rate], [0.0], [2.0])
         reason = separation_reason(problem)
         assert reason is not None and "at least 1 away" in reason, (rate, reason)
+
+
+def test_without_a_proof_the_lp_starts_evidence_comes_first(monkeypatch):
+    """When neither proof applies (here both are switched off) and no start converges, the
+    LP start's finding that no horizon reaches is the likeliest reason, and the message
+    leads with it ("may be": evidence, not the proof's "is"), not with a Newton failure.
+    The fuzz's seeds 2204, 2245 and 2312 had it only inside the list of starts tried."""
+    import bangbang.solver.solve as solve_module
+
+    monkeypatch.setattr(solve_module, "unreachable_reason", lambda problem: None)
+    monkeypatch.setattr(solve_module, "separation_reason", lambda problem: None)
+    sol = bangbang.solve(bangbang.TimeOptimalProblem([[-1.0]], [1.0], [0.0], [2.0]))
+    assert not sol.success
+    assert sol.message.startswith("the target may be unreachable: no horizon up to")
+    assert "settled" in sol.message

@@ -19,7 +19,7 @@ from ..nonlinear.problem import NonlinearProblem
 from ..starts.base import NoCandidate, Start, StartInfo, StartStrategy
 from ..starts.continuation import follow, homotopy_problem
 from ..starts.heuristic import newton_length
-from ..starts.lp import NoHorizon
+from ..starts.lp import NoHorizon, NoReach
 from ..starts.plan import DefaultStarts
 from .attempt import attempt
 from .certificate import Certificate, certify, resolved_arc
@@ -248,6 +248,11 @@ def _solve(problem: Problem, guess, init: str, settings: Settings) -> Solution:
     if beyond and not best.converged:  # a start that reached the target refutes it
         # the LP saw nothing reach in a time span where later means more: say that first
         best.message = (f"the target appears to be unreachable: {beyond[0]}; the other starts "
+                        f"failed too: {best.message}")
+    elif not best.converged and (scanned := [exc for exc in declined
+                                             if isinstance(exc, NoReach)]):
+        # weaker evidence (no proof, no nested sets), still the likeliest reason: said first
+        best.message = (f"the target may be unreachable: {scanned[0]}; the other starts "
                         f"failed too: {best.message}")
     if out_of_time:
         best.stopped_by_budget = True

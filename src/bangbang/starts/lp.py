@@ -18,8 +18,8 @@ from .heuristic import rigid_body_time
 #: Bisection on tf stops at this relative gap: Newton then polishes the structure the LP found.
 _LP_REL_GAP = 1e-4
 
-__all__ = ["NoHorizon", "banded_edges", "lp_dual_structure", "lp_guess", "lp_quick_guess",
-           "reach_matrix", "rigid_body_bound"]
+__all__ = ["NoHorizon", "NoReach", "banded_edges", "lp_dual_structure", "lp_guess",
+           "lp_quick_guess", "reach_matrix", "rigid_body_bound"]
 
 
 #: The scaled distance to the target below which a horizon counts as long enough.
@@ -44,7 +44,12 @@ _BAND_CELLS = 8192
 _SCAN_FACTOR, _SCAN_STEPS = 1.25, 31
 
 
-class NoHorizon(SolveError):
+class NoReach(SolveError):
+    """The LP start found no horizon that reaches the target: evidence (not a proof) that it
+    is unreachable, which :func:`bangbang.solve` puts first when no other start converges."""
+
+
+class NoHorizon(NoReach):
     """The LP start found no horizon up to ``horizon`` that reaches the target, for a problem
     whose reachable sets grow with time: the target is then out of reach up to that time
     for every control on the grid (and, up to the grid's resolution, for every control)."""
@@ -195,7 +200,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         if lower > settled:
             # every mode is damped and has settled (e^{A T} < e^-40): from a start at rest
             # the later reachable sets add nothing the LP could see
-            raise SolveError(
+            raise NoReach(
                 f"no horizon up to {lower:.3g} s reaches the target on the LP's grid, and "
                 "every mode of the system has settled by then: the target is probably "
                 "outside the reachable set")
@@ -204,7 +209,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             found = beyond(upper, "")
             if found is not None:
                 raise found
-            raise SolveError(
+            raise NoReach(
                 f"no horizon up to {upper:.3g} s reaches the target on the LP's grid: it is "
                 "unreachable, further than any time scale of the problem, or (from a start "
                 "that is not at rest) reachable only in a window of times too narrow for the "
@@ -663,10 +668,10 @@ def _reach_lp(problem: TimeOptimalProblem, horizon: float, edges: np.ndarray):
     G, target = reach_matrix(problem, horizon, edges)
     n = len(target)  # conditions: the states, or the rows of a target set
     if not (np.all(np.isfinite(G)) and np.all(np.isfinite(target))):
-        raise SolveError(f"the LP start found no horizon up to {horizon:.3g} s that reaches "
-                         "the target (e^(A T) overflows there): an unstable mode may be beyond "
-                         "the control authority, or the problem's time scales too far apart "
-                         "for one grid")
+        raise NoReach(f"the LP start found no horizon up to {horizon:.3g} s that reaches "
+                      "the target (e^(A T) overflows there): an unstable mode may be beyond "
+                      "the control authority, or the problem's time scales too far apart "
+                      "for one grid")
     # scale each condition by its largest influence so fast modes are not lost to tolerances
     width = np.tile(np.atleast_1d(np.subtract(problem.umax, problem.umin)),
                     G.shape[1] // problem.inputs)
