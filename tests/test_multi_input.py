@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint, solve_ivp
 from scipy.optimize import linprog
 from scipy.signal import cont2discrete
 
@@ -318,10 +318,9 @@ def test_two_link_robot_from_no_guess():
     x = np.array(problem.x0, dtype=float)
     edges = sol.control.edges
     for k, level in enumerate(sol.levels):
-        run = solve_ivp(lambda t, y, u=level: problem.dynamics.rhs(y, u),
-                        (edges[k], edges[k + 1]), x, method="Radau", rtol=1e-11, atol=1e-12)
-        x = run.y[:, -1]
-    np.testing.assert_allclose(x, problem.xf, atol=1e-7)  # Radau at rtol 1e-11
+        x = odeint(lambda y, t, u=level: problem.dynamics.rhs(y, u), x,
+                   [edges[k], edges[k + 1]], rtol=1e-11, atol=1e-12, mxstep=100000)[-1]
+    np.testing.assert_allclose(x, problem.xf, atol=1e-7)  # LSODA (compiled) at rtol 1e-11
 
 
 def test_nonlinear_several_inputs_conditions_and_bad_input():
@@ -380,9 +379,8 @@ def test_nonlinear_free_velocities_need_fewer_switches():
     x = np.zeros(4)
     edges = sol.control.edges
     for k, level in enumerate(sol.levels):
-        run = solve_ivp(lambda t, y, u=level: problem.dynamics.rhs(y, u),
-                        (edges[k], edges[k + 1]), x, method="Radau", rtol=1e-11, atol=1e-12)
-        x = run.y[:, -1]
+        x = odeint(lambda y, t, u=level: problem.dynamics.rhs(y, u), x,
+                   [edges[k], edges[k + 1]], rtol=1e-11, atol=1e-12, mxstep=100000)[-1]
     np.testing.assert_allclose(x[:2], [1, 1], atol=1e-7)
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint, solve_ivp
 
 import bangbang
 from bangbang import InputError
@@ -28,13 +28,19 @@ def hard_spring_rhs(params, u):
     return rhs
 
 
-def resimulate(control, params, method="Radau"):
-    """Integrate the equations of motion written out by hand, with another integrator."""
+def resimulate(control, params, method="LSODA"):
+    """Integrate the equations of motion written out by hand, with another integrator: by
+    default ODEPACK's LSODA (``odeint``, compiled: the Radau it replaces took 1.5 s a run
+    with its Python stepping); bangbang's own arcs are DOP853."""
     x = np.zeros(4)
     edges = control.edges
     for level, start, end in zip(control.levels, edges[:-1], edges[1:], strict=True):
-        x = solve_ivp(hard_spring_rhs(params, level), (start, end), x, method=method,
-                      rtol=1e-12, atol=1e-13).y[:, -1]
+        if method == "LSODA":
+            x = odeint(hard_spring_rhs(params, level), x, [start, end], tfirst=True,
+                       rtol=1e-12, atol=1e-13, mxstep=100000)[-1]
+        else:
+            x = solve_ivp(hard_spring_rhs(params, level), (start, end), x, method=method,
+                          rtol=1e-12, atol=1e-13).y[:, -1]
     return x
 
 
@@ -53,7 +59,7 @@ def test_hard_spring_from_the_default_guess(nominal):
 
 def test_resimulation_with_another_integrator_lands_on_the_target(nominal):
     x = resimulate(nominal.control, MODEL.values())
-    assert np.linalg.norm(x - np.array([1.0, 1.0, 0.0, 0.0])) < 1e-9  # Radau at rtol 1e-12
+    assert np.linalg.norm(x - np.array([1.0, 1.0, 0.0, 0.0])) < 1e-9  # LSODA at rtol 1e-12
 
 
 def test_a_nonlinear_model_of_linear_equations_reproduces_the_linear_solver():
@@ -220,7 +226,7 @@ def test_a_spring_driven_beyond_its_first_reach_is_repaired_to_two_switches():
     """k = 2: one arc reaches only x ≈ 0.9, so the optimum pumps (levels −1, +1, −1).  The
     one-switch extremal has φ wrong from 2.576 s up to the last sample before tf; the pulse
     there is taken up to tf (repair), which gives the two-switch optimum; an independent
-    re-simulation (Radau) lands on the target."""
+    re-simulation (LSODA) lands on the target."""
     model = NonlinearModel("spring", ["x", "v"], "u", ["v", "-k*x - x**3 + u"], {"k": 2.0},
                            [0, 0], [1, 0])
     sol = bangbang.solve(model.problem())
@@ -228,6 +234,6 @@ def test_a_spring_driven_beyond_its_first_reach_is_repaired_to_two_switches():
     x = np.array([0.0, 0.0])
     for level, a, b in zip(sol.levels, sol.control.edges[:-1], sol.control.edges[1:],
                            strict=True):
-        x = solve_ivp(lambda t, y, u=level: [y[1], -2 * y[0] - y[0]**3 + u], (a, b), x,
-                      method="Radau", rtol=1e-11, atol=1e-13).y[:, -1]
+        x = odeint(lambda t, y, u=level: [y[1], -2 * y[0] - y[0]**3 + u], x, [a, b],
+                   tfirst=True, rtol=1e-12, atol=1e-13)[-1]
     np.testing.assert_allclose(x, [1, 0], atol=1e-8)
