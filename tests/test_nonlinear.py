@@ -203,25 +203,6 @@ def test_nonlinear_residual_energy_is_the_model_energy(nominal):
     assert row.energy == pytest.approx(energy, rel=1e-7)
 
 
-def test_a_hardening_spring_driven_to_its_one_arc_turning_point():
-    """x'' = −1.5x − x³ + u from rest to (1, 0): with u = +1 the energy ½v² + 0.75x² + x⁴/4 − x
-    is 0 again at x = 1, the turning point, so one arc is optimal and its multiplier abnormal
-    (as for the linear oscillator).  tf = ∫₀¹ dx / sqrt(2x(1 − x)(1 + x/4 + x²/4)) by
-    quadrature with the endpoint singularities as weights.  Refused before, the solve ran into
-    its 30 s budget."""
-    from scipy.integrate import quad
-
-    model = NonlinearModel("spring", ["x", "v"], "u", ["v", "-k*x - x**3 + u"], {"k": 1.5},
-                           [0, 0], [1, 0])
-    sol = bangbang.solve(model.problem())
-    assert sol.success and sol.certificate.abnormal and len(sol.switch_times) == 0
-    exact, error = quad(lambda x: 1 / np.sqrt(2 * (1 + x / 4 + x**2 / 4)), 0, 1,
-                        weight="alg", wvar=(-0.5, -0.5))
-    assert error < 1e-12 and sol.final_time == pytest.approx(exact, rel=1e-10)
-    # the second-order check does not apply to an abnormal extremal, and says so
-    assert not sol.certificate.second_order["passed"]
-
-
 def test_a_spring_driven_beyond_its_first_reach_is_repaired_to_two_switches():
     """k = 2: one arc reaches only x ≈ 0.9, so the optimum pumps (levels −1, +1, −1).  The
     one-switch extremal has φ wrong from 2.576 s up to the last sample before tf; the pulse

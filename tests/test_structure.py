@@ -319,6 +319,34 @@ def test_a_rest_to_rest_move_to_the_one_arc_turning_point_is_an_abnormal_optimum
     assert reaches_target(problem, sol.control)
     assert not reachable_on_a_grid(problem, 0.99 * sol.final_time)
     assert sol.to_dict()["certificate"]["abnormal"] is True
+    assert "tf is exact only to" in sol.certificate.statement
+
+
+def test_an_abnormal_certificate_bounds_what_a_miss_of_the_target_is_worth():
+    """An independent review's reproducers.  At an abnormal point the reachable set's boundary
+    moves out at second order, so a target missed by 5e-9 can be reached 8e-5 s sooner
+    (x'' + 2x = u to (1 − 5e-9, 0): the one-switch optimum at 2.2213598 against the one arc's
+    2.2214415), and on a flatter boundary (3 states, a miss of 1.8e-8) 10 % sooner (a
+    zero-order-hold control of 0.9·T reaches it to 4.5e-14).  Both were certified "global";
+    the bound w ∫₀^Δ |φ| <= ‖λ(tf)‖·miss now refuses them."""
+    from bangbang.solver.certificate import certify
+
+    tf = np.pi / np.sqrt(2)
+    near = bangbang.TimeOptimalProblem([[0, 1], [-2, 0]], [0, 1], [0, 0], [1 - 5e-9, 0])
+    cert = certify(near, [1.0], [], tf)
+    assert not cert.passed and any("second order" in r for r in cert.reasons)
+    loose = bangbang.solve(near, bangbang.BangBang([1.0], [], tf), tol=1e-6)
+    assert not (loose.success and loose.final_time > 2.2214)
+    optimum = bangbang.solve(near)
+    assert optimum.success and optimum.final_time < 2.22136
+    A = [[-0.5207132063029867, 0.48620881253341164, -0.9453436829177714],
+         [-1.0416329044197685, -0.9165689567233877, -1.1920704278976364],
+         [0.6488847447177569, -1.7131771250989634, -1.8239255286712759]]
+    b = [-1.2736390561838842, 0.2575073205628159, -1.0384107903883324]
+    y = [1.0262346080188762, 1.1902753925865657, -1.4153947753976612]
+    flat = bangbang.TimeOptimalProblem(A, b, [0, 0, 0], y)
+    assert not certify(flat, [1.0], [], 9.310597410376221).passed
+    assert reachable_on_a_grid(flat, 0.9 * 9.310597410376221, steps=2000)
 
 
 def test_an_abnormal_multiplier_does_not_pass_a_one_arc_control_past_its_turning_point():

@@ -282,6 +282,9 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                                                     levels, abnormal=costates.abnormal)
     sign_margin, violations = _check_signs(context, costate0, groups, levels, expected, scale,
                                            singular, reasons)
+    if costates.abnormal and not reasons:
+        costates = costates._replace(note=costates.note + _abnormal_time_bound(
+            problem, context, groups, final_time, reasons))
     min_slope = _check_switch_slopes(context, costate0, expected, switch_times,
                                      scale / final_time, singular, reasons)
     nested = problem.is_linear and _reachable_sets_nested(problem)
@@ -628,7 +631,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "has fewer switches than generic), and a member satisfying the conditions "
                     "was selected by a linear program")
     abnormal = False
-    if not normal and null.shape[1] and problem.inputs == 1:
+    if not normal and null.shape[1] and _holding_control(problem) is not None:
         # no normal multiplier: an abnormal one (λ0 = 0) is a member of Z alone.  The
         # oscillator x'' + 2x = u from rest to its one-arc turning point (1, 0): φ ∝
         # sin(ω(tf − t)) vanishes at 0 and tf, and λ(tf) ⟂ f(tf), so no λ has H = 1 + λᵀf = 0
@@ -723,9 +726,76 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     return scale, max_abs_h, singular
 
 
+def _holding_control(problem: Problem) -> float | None:
+    """``u0`` strictly inside the bounds with ``A x0 + b u0 = 0`` (one input, linear, a target
+    point), or None: the case where an abnormal multiplier's time can be bounded
+    (:func:`_abnormal_time_bound`)."""
+    if not problem.is_linear or problem.inputs != 1 or problem.target is not None:
+        return None
+    A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
+    drift = A @ problem.x0
+    u0 = -float(drift @ b) / float(b @ b)
+    size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
+    width = float(problem.umax - problem.umin)
+    if np.any(drift) and float(np.linalg.norm(drift + b * u0)) > 1e-9 * size:
+        return None
+    if not problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
+        return None
+    return u0
+
+
+#: Largest uncertainty of tf, relative, that an abnormal certificate may leave (see
+#: :func:`_abnormal_time_bound`): the time resolution ``sqrt(tol)`` of the default tol 1e-12.
+ABNORMAL_TIME_TOL = 1e-6
+#: Points of the geometric grid (1e-12·tf … tf, ratio 1.07) on which the bound integrates φ.
+_ABNORMAL_GRID = 400
+
+
+def _abnormal_time_bound(problem: Problem, context, groups, final_time: float,
+                         reasons: list[str]) -> str:
+    """How much sooner than tf the *given* target could be reached, for an abnormal
+    multiplier; a reason when that is more than ``ABNORMAL_TIME_TOL · tf``.
+
+    With ``y = x − x0`` and ``v = u − u0`` (``u0`` holds ``x0``), the support function of the
+    set reachable at ``T`` along ``c = −λ(tf)`` is ``h(T) = ∫₀ᵀ σ(cᵀe^{Aτ}b) dτ`` with
+    ``σ(z) >= w|z|``, ``w = min(umax − u0, u0 − umin)``, so ``h(tf) − h(T) >= w ∫₀^{tf−T} |φ|``
+    (``φ(t) = λ(tf)ᵀe^{A(tf−t)}b``).  The target is reached at ``T`` only if ``cᵀ(xf − x0) <=
+    h(T)``, and ``h(tf) − cᵀ(xf − x0) <= δ = ‖λ(tf)‖·‖x(tf) − xf‖`` (plus rounding): so ``tf − T``
+    is at most the ``Δ`` at which ``w ∫₀^Δ |φ|`` exceeds ``δ``.  A normal multiplier has
+    ``φ(0) ≠ 0`` and ``Δ ≈ δ / (w|φ(0)|)``; an abnormal one from rest has ``φ(0) = 0``, so
+    ``Δ ~ sqrt(δ)``: a miss of 5e-9 of the target let a control 4e-5·tf too slow pass, and a
+    flatter boundary one 11 % too slow (an independent review's reproducers).
+    """
+    u0 = cast(float, _holding_control(problem))
+    w = min(float(problem.umax) - u0, u0 - float(problem.umin))
+    last = max(groups, key=lambda g: int(np.max(g.arcs)))
+    final_costate = last.costates[int(np.argmax(last.arcs)), -1]
+    size = max(maneuver_size(problem), float(np.linalg.norm(problem.xf)))
+    miss = float(np.linalg.norm(np.asarray(context.nodes[-1]) - problem.xf))
+    delta = float(np.linalg.norm(final_costate)) * (miss + 1e-14 * size)
+    # φ near t = 0 on a geometric grid (the certificate's own samples are ~tf/256 apart, and
+    # Δ can be 1e-8·tf): φ(t) = λ(tf)ᵀ e^{A(tf − t)} b, exactly
+    times = np.concatenate([[0.0], final_time * np.geomspace(1e-12, 1.0, _ABNORMAL_GRID)])
+    phi = np.abs(problem.dynamics.transitions(final_time - times) @ problem.dynamics.B
+                 @ final_costate)
+    # a lower bound of the integral: each interval at half the smaller of its end values
+    gains = 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:]) * np.diff(times))
+    beyond = np.flatnonzero(gains > delta)
+    bound = float(times[beyond[0] + 1]) if beyond.size else final_time
+    if bound > ABNORMAL_TIME_TOL * final_time:
+        reasons.append(
+            f"the multiplier is abnormal (λ0 = 0), where the reachable set's boundary moves "
+            f"out only at second order: the miss of the target ({miss:.1e}) could be worth "
+            f"up to {bound:.1e} s of tf = {final_time:.6g} s, more than "
+            f"{ABNORMAL_TIME_TOL:.0e}·tf; tighten the end conditions (a smaller `tol`)")
+        return ""
+    return f" (so tf is exact only to {bound:.1e} s: the boundary moves out at second order)"
+
+
 def _check_abnormal_hamiltonian(problem: Problem, groups, reasons: list[str],
                                 levels) -> tuple[np.ndarray, float, list[int]]:
-    """:func:`_check_hamiltonian` for ``λ0 = 0`` (one input): ``|λᵀf| <= tol·‖λ‖‖f‖``."""
+    """:func:`_check_hamiltonian` for ``λ0 = 0`` (one input, linear: see
+    :func:`_holding_control`): ``|λᵀf| <= tol·‖λ‖‖f‖`` at every sample."""
     scale = np.array([max(float(np.max(np.abs(g.phi))) for g in groups)])
     if not scale[0] > 0:
         reasons.append("the switching function vanishes identically (singular arc)")
@@ -734,10 +804,7 @@ def _check_abnormal_hamiltonian(problem: Problem, groups, reasons: list[str],
     worst = max_abs_h = 0.0
     for g in groups:
         for row, arc in enumerate(g.arcs):
-            if problem.is_linear:
-                f = g.states[row] @ problem.dynamics.A.T + levels[arc] * problem.dynamics.B
-            else:
-                f = problem.dynamics.rhs_many(g.states[row], levels[arc])
+            f = g.states[row] @ problem.dynamics.A.T + levels[arc] * problem.dynamics.B
             terms = np.linalg.norm(g.costates[row], axis=-1) * np.linalg.norm(f, axis=-1)
             max_abs_h = max(max_abs_h, float(np.max(np.abs(g.work[row]))))
             worst = max(worst, float(np.max(np.abs(g.work[row])
