@@ -203,6 +203,26 @@ def test_nonlinear_residual_energy_is_the_model_energy(nominal):
     assert row.energy == pytest.approx(energy, rel=1e-7)
 
 
+def test_an_abnormal_nonlinear_extremal_is_named_but_not_certified():
+    """x'' = −1.5x − x³ + u from rest to (1, 0): with u = +1 the energy ½v² + 0.75x² + x⁴/4 − x
+    is 0 again at x = 1, the turning point, so one arc of tf = ∫₀¹ dx / sqrt(2x(1 − x)(1 + x/4
+    + x²/4)) reaches it, with an abnormal multiplier only.  What a miss of the target is worth
+    in time is bounded only for linear systems (docs/certificate.md): the certificate says
+    what it found and proves nothing."""
+    from scipy.integrate import quad
+
+    from bangbang.solver.certificate import certify
+
+    model = NonlinearModel("spring", ["x", "v"], "u", ["v", "-k*x - x**3 + u"], {"k": 1.5},
+                           [0, 0], [1, 0])
+    tf, error = quad(lambda x: 1 / np.sqrt(2 * (1 + x / 4 + x**2 / 4)), 0, 1, weight="alg",
+                     wvar=(-0.5, -0.5))
+    cert = certify(model.problem(), [1.0], [], tf)
+    assert error < 1e-12 and cert.boundary_residual < 1e-9  # the arc does reach the target
+    assert not cert.passed and not cert.abnormal
+    assert cert.reasons[0].startswith("the only multipliers with the right signs are abnormal")
+
+
 def test_a_spring_driven_beyond_its_first_reach_is_repaired_to_two_switches():
     """k = 2: one arc reaches only x ≈ 0.9, so the optimum pumps (levels −1, +1, −1).  The
     one-switch extremal has φ wrong from 2.576 s up to the last sample before tf; the pulse

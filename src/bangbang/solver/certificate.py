@@ -645,7 +645,16 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "reachable set's boundary stops moving outward, e.g. the turning point of "
                     "an oscillation driven by one arc")
     if not normal and not abnormal:
-        if residual > COSTATE_RESIDUAL_TOL:
+        if (null.shape[1] and problem.inputs == 1 and _holding_control(problem) is None
+                and _best_multiplier(context, np.zeros(problem.n), null, levels, problem)[1]):
+            # say what was found, though it proves nothing here (fuzz-free example: the
+            # spring x'' = −1.5x − x³ + u from rest to its one-arc turning point x = 1)
+            reasons.append(
+                "the only multipliers with the right signs are abnormal (λ0 = 0: H = λᵀf), "
+                "and what a miss of the target is worth in time can be bounded only for a "
+                "linear system whose start is held at rest (docs/certificate.md), so nothing "
+                "is proven; this may still be the optimum")
+        elif residual > COSTATE_RESIDUAL_TOL:
             reasons.append(
                 f"the co-state BVP has no solution (relative residual {residual:.1e}): no λ"
                 " makes φ vanish at every switch with H(tf) = 0"
