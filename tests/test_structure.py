@@ -359,3 +359,21 @@ def test_an_abnormal_multiplier_does_not_pass_a_one_arc_control_past_its_turning
     cert = certify(problem, [1.0], [], 1.5 * np.pi)
     assert not cert.passed and not cert.abnormal
     assert bangbang.solve(problem).final_time < 1.5 * np.pi
+
+
+def test_a_normal_multiplier_next_to_an_abnormal_point_bounds_its_miss_too():
+    """An independent review's reproducer: x'' + 2x = u with the switch 1e-6 s before the half
+    period, and the target 5e-9 inside the end point (within the end-condition tolerance).
+    ‖λ(tf)‖ = 3.8e5 there, so the miss is worth up to ~1e-3 s, and the target is reached
+    9.6e-5 s sooner (the solver's own optimum, one switch at 2.2212959): the given control
+    was certified "global" at tf = 2.8214392."""
+    from bangbang.solver.certificate import certify
+
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-2, 0]], [0, 1], [0, 0],
+                                          [0.49163349025085556, -1.5916425477016358])
+    cert = certify(problem, [1.0, -1.0], [2.221439247637714], 2.821439247637714)
+    assert not cert.passed and not cert.abnormal
+    assert any("co-states are large" in r for r in cert.reasons)
+    optimum = bangbang.solve(problem)
+    assert optimum.success and optimum.final_time < 2.8214392 - 9e-5
+    assert reaches_target(problem, optimum.control)

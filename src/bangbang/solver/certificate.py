@@ -252,7 +252,13 @@ def certify(problem: Problem, levels, switch_times, final_time: float, *,
         # 5.9e-8 forward, 5e-15 anchored at tf): judge in the more accurate one
         alternative = other(problem.x0, levels, edges)
         if alternative is not None:
-            second = _certify_in(problem, alternative, levels, switch_times, final_time, tol)
+            try:
+                second = _certify_in(problem, alternative, levels, switch_times, final_time,
+                                     tol)
+            except (np.linalg.LinAlgError, ValueError):
+                # the other anchor overflowed (fuzz seed 1064 with e^{-Aᵀ tf} beyond double
+                # range): it gives no second opinion, and the first verdict stands
+                return verdict
             if second.passed:
                 return second
     return verdict
@@ -282,9 +288,6 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                                                     levels, abnormal=costates.abnormal)
     sign_margin, violations = _check_signs(context, costate0, groups, levels, expected, scale,
                                            singular, reasons)
-    if costates.abnormal and not reasons:
-        costates = costates._replace(note=costates.note + _abnormal_time_bound(
-            problem, context, groups, final_time, reasons))
     min_slope = _check_switch_slopes(context, costate0, expected, switch_times,
                                      scale / final_time, singular, reasons)
     nested = problem.is_linear and _reachable_sets_nested(problem)
@@ -295,6 +298,26 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
             and _REFUTE_WEAK_ARCS.get()):
         faster = _refute_weak_arcs(problem, levels, switch_times, final_time, groups, tol,
                                    reasons)
+    sooner = float("nan")
+    if not reasons:
+        sooner = time_bound(problem, context, groups, final_time)
+        if sooner > TIME_TOL * final_time:
+            what = ("the multiplier is abnormal (λ0 = 0), where the reachable set's boundary "
+                    "moves out only at second order" if costates.abnormal else
+                    "the co-states are large (next to an abnormal point), where the reachable "
+                    "set's boundary moves out slowly")
+            reasons.append(
+                f"{what}: the miss of the target could be worth more than {TIME_TOL:.0e}·tf "
+                f"(= {TIME_TOL * final_time:.1e} s) of tf = {final_time:.6g} s; tighten the "
+                "end conditions (a smaller `tol`) or give the target more exactly")
+        elif costates.abnormal:
+            costates = costates._replace(note=costates.note + (
+                f" (so tf is exact only to {sooner:.1e} s: the boundary moves out at second "
+                "order)"))
+        elif sooner > TIME_NOTE * final_time:
+            costates = costates._replace(note=costates.note + (
+                f"; the target is reached no sooner than {sooner:.1e} s before tf (the worth "
+                "of its miss, ‖λ(tf)‖ being large)"))
     passed = not reasons
     transversality = _transversality_note(problem, costates.multipliers)
     if not passed:
@@ -631,7 +654,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "has fewer switches than generic), and a member satisfying the conditions "
                     "was selected by a linear program")
     abnormal = False
-    if not normal and null.shape[1] and _holding_control(problem) is not None:
+    if not normal and null.shape[1] and _held_ends(problem):
         # no normal multiplier: an abnormal one (λ0 = 0) is a member of Z alone.  The
         # oscillator x'' + 2x = u from rest to its one-arc turning point (1, 0): φ ∝
         # sin(ω(tf − t)) vanishes at 0 and tf, and λ(tf) ⟂ f(tf), so no λ has H = 1 + λᵀf = 0
@@ -645,7 +668,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "reachable set's boundary stops moving outward, e.g. the turning point of "
                     "an oscillation driven by one arc")
     if not normal and not abnormal:
-        if (null.shape[1] and problem.inputs == 1 and _holding_control(problem) is None
+        if (null.shape[1] and problem.inputs == 1 and not _held_ends(problem)
                 and _best_multiplier(context, np.zeros(problem.n), null, levels, problem)[1]):
             # say what was found, though it proves nothing here (fuzz-free example: the
             # spring x'' = −1.5x − x³ + u from rest to its one-arc turning point x = 1)
@@ -735,76 +758,126 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     return scale, max_abs_h, singular
 
 
-def _holding_control(problem: Problem) -> float | None:
-    """``u0`` strictly inside the bounds with ``A x0 + b u0 = 0`` (one input, linear, a target
-    point), or None: the case where an abnormal multiplier's time can be bounded
-    (:func:`_abnormal_time_bound`)."""
+def _held_ends(problem: Problem) -> list[tuple[str, float]]:
+    """``("start", u0)`` when ``A x0 + b u0 = 0`` for a ``u0`` strictly inside the bounds, and
+    ``("end", u0)`` likewise for ``xf`` (one input, linear, a target point): the ends from
+    which :func:`time_bound` can bound how much sooner the target could be reached."""
     if not problem.is_linear or problem.inputs != 1 or problem.target is not None:
-        return None
+        return []
     A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
-    drift = A @ problem.x0
-    u0 = -float(drift @ b) / float(b @ b)
-    size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
     width = float(problem.umax - problem.umin)
-    if np.any(drift) and float(np.linalg.norm(drift + b * u0)) > 1e-9 * size:
-        return None
-    if not problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
-        return None
-    return u0
+    ends = []
+    for side, x in (("start", problem.x0), ("end", problem.xf)):
+        drift = A @ x
+        u0 = -float(drift @ b) / float(b @ b)
+        size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
+        if np.any(drift) and float(np.linalg.norm(drift + b * u0)) > 1e-9 * size:
+            continue
+        if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
+            ends.append((side, u0))
+    return ends
 
 
-#: Largest uncertainty of tf, relative, that an abnormal certificate may leave (see
-#: :func:`_abnormal_time_bound`): the time resolution ``sqrt(tol)`` of the default tol 1e-12.
-ABNORMAL_TIME_TOL = 1e-6
-#: Points of the geometric grid (1e-12·tf … tf, ratio 1.07) on which the bound integrates φ.
-_ABNORMAL_GRID = 400
+#: Largest bound on how much sooner the target could be reached, relative to tf, that a
+#: certificate may leave (:func:`time_bound`): tf to five digits at the least.  Fuzz seed
+#: 1064 (nearly uncontrollable, states of 1e7, ‖λ‖ = 100) has 2e-6 from the rounding of its
+#: states alone; the review's near-abnormal cases have 1e-3 and more.
+TIME_TOL = 1e-5
+#: Above this (relative to tf) a passed certificate states its bound: tf is not exact to the
+#: shooting's tolerance there.
+TIME_NOTE = 1e-8
+#: Points of the geometric grid (1e-12·tf … 2·TIME_TOL·tf, ratio 1.05) on which φ is
+#: integrated.
+_TIME_GRID = 300
+#: Terms of the Taylor series of ``e^{±As} b`` on ``‖A‖ s <= 1/2`` (error below 1e-40).
+_SERIES_TERMS = 40
 
 
-def _abnormal_time_bound(problem: Problem, context, groups, final_time: float,
-                         reasons: list[str]) -> str:
-    """How much sooner than tf the *given* target could be reached, for an abnormal
-    multiplier; a reason when that is more than ``ABNORMAL_TIME_TOL · tf``.
+def _phi_from_end(costate: np.ndarray, A: np.ndarray, b: np.ndarray, sign: float,
+                  s: np.ndarray) -> np.ndarray:
+    """``costateᵀ e^{sign·A s} b`` at each ``s``: by the Taylor series where
+    ``‖A‖₁ s <= 1/2``, by ``expm`` beyond (``s`` measured from the end concerned)."""
+    norm = float(np.abs(A).sum(axis=0).max())
+    near = s * norm <= 0.5
+    out = np.empty(len(s))
+    coefficients = np.empty(_SERIES_TERMS)
+    v = b.astype(float)
+    for j in range(_SERIES_TERMS):
+        coefficients[j] = costate @ v
+        v = sign * (A @ v) / (j + 1)
+    out[near] = np.polynomial.polynomial.polyval(s[near], coefficients)
+    if not np.all(near):
+        from scipy.linalg import expm
 
-    With ``y = x − x0`` and ``v = u − u0`` (``u0`` holds ``x0``), the support function of the
+        out[~near] = expm(sign * A[None] * s[~near, None, None]) @ b @ costate
+    return out
+
+
+def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarray) -> float:
+    """The first ``s`` at which ``w ∫₀^s |φ|`` (bounded below) exceeds ``delta``, else
+    ``s[-1]``; φ is evaluated a chunk at a time (``expm`` beyond the series is costly)."""
+    total, start = 0.0, 0
+    while start < len(s) - 1:
+        stop = min(len(s), start + 50)
+        phi = np.abs(_phi_from_end(costate, A, b, sign, s[start:stop]))
+        # a lower bound of the integral: each interval at half the smaller of its end values
+        gains = total + 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:])
+                                            * np.diff(s[start:stop]))
+        beyond = np.flatnonzero(gains > delta)
+        if beyond.size:
+            return float(s[start + beyond[0] + 1])
+        total, start = float(gains[-1]), stop - 1
+    return float(s[-1])
+
+
+def time_bound(problem: Problem, context, groups, final_time: float) -> float:
+    """How much sooner than ``tf`` the *given* target could be reached, at most, when its
+    start (or the target) is held at rest by a control ``u0`` strictly inside the bounds
+    (NaN when neither is, or for nonlinear problems, several inputs or target sets).
+
+    From a held start, with ``y = x − x0`` and ``v = u − u0``, the support function of the
     set reachable at ``T`` along ``c = −λ(tf)`` is ``h(T) = ∫₀ᵀ σ(cᵀe^{Aτ}b) dτ`` with
     ``σ(z) >= w|z|``, ``w = min(umax − u0, u0 − umin)``, so ``h(tf) − h(T) >= w ∫₀^{tf−T} |φ|``
-    (``φ(t) = λ(tf)ᵀe^{A(tf−t)}b``).  The target is reached at ``T`` only if ``cᵀ(xf − x0) <=
-    h(T)``, and ``h(tf) − cᵀ(xf − x0) <= δ = ‖λ(tf)‖·‖x(tf) − xf‖`` (plus rounding): so ``tf − T``
-    is at most the ``Δ`` at which ``w ∫₀^Δ |φ|`` exceeds ``δ``.  A normal multiplier has
-    ``φ(0) ≠ 0`` and ``Δ ≈ δ / (w|φ(0)|)``; an abnormal one from rest has ``φ(0) = 0``, so
-    ``Δ ~ sqrt(δ)``: a miss of 5e-9 of the target let a control 4e-5·tf too slow pass, and a
-    flatter boundary one 11 % too slow (an independent review's reproducers).
+    (``φ(t) = λ(tf)ᵀe^{A(tf−t)}b``).  The target is reached at ``T`` only if
+    ``h(tf) − h(T) <= cᵀ(x(tf) − xf) = δ``, the worth of the miss (with a rounding allowance):
+    ``tf − T`` is at most the ``Δ`` at which ``w ∫₀^Δ |φ|`` exceeds ``δ``.  A held target is
+    the same argument reversed in time, with φ integrated back from ``tf``.
+
+    A normal multiplier from a held start has ``|φ(0)|·|u − u0| = 1`` (``H = 0``), so
+    ``Δ ≈ δ``; but ``δ`` grows with ``‖λ‖``, without bound next to an abnormal point (an
+    independent review: ``‖λ(tf)‖ = 3.8e5`` made a miss of 8e-9 worth 1e-4 s, 34× the time
+    resolution, and the certificate said "global").  An abnormal multiplier (``λ0 = 0``) has
+    ``φ(0) = 0`` and ``Δ ~ sqrt(δ)``.
     """
-    u0 = cast(float, _holding_control(problem))
-    w = min(float(problem.umax) - u0, u0 - float(problem.umin))
+    ends = _held_ends(problem)
+    if not ends:
+        return float("nan")
+    A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
+    first = min(groups, key=lambda g: int(np.min(g.arcs)))
     last = max(groups, key=lambda g: int(np.max(g.arcs)))
-    final_costate = last.costates[int(np.argmax(last.arcs)), -1]
-    size = max(maneuver_size(problem), float(np.linalg.norm(problem.xf)))
-    miss = float(np.linalg.norm(np.asarray(context.nodes[-1]) - problem.xf))
-    delta = float(np.linalg.norm(final_costate)) * (miss + 1e-14 * size)
-    # φ near t = 0 on a geometric grid (the certificate's own samples are ~tf/256 apart, and
-    # Δ can be 1e-8·tf): φ(t) = λ(tf)ᵀ e^{A(tf − t)} b, exactly
-    times = np.concatenate([[0.0], final_time * np.geomspace(1e-12, 1.0, _ABNORMAL_GRID)])
-    phi = np.abs(problem.dynamics.transitions(final_time - times) @ problem.dynamics.B
-                 @ final_costate)
-    # a lower bound of the integral: each interval at half the smaller of its end values
-    gains = 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:]) * np.diff(times))
-    beyond = np.flatnonzero(gains > delta)
-    bound = float(times[beyond[0] + 1]) if beyond.size else final_time
-    if bound > ABNORMAL_TIME_TOL * final_time:
-        reasons.append(
-            f"the multiplier is abnormal (λ0 = 0), where the reachable set's boundary moves "
-            f"out only at second order: the miss of the target ({miss:.1e}) could be worth "
-            f"up to {bound:.1e} s of tf = {final_time:.6g} s, more than "
-            f"{ABNORMAL_TIME_TOL:.0e}·tf; tighten the end conditions (a smaller `tol`)")
-        return ""
-    return f" (so tf is exact only to {bound:.1e} s: the boundary moves out at second order)"
+    costate_start = first.costates[int(np.argmin(first.arcs)), 0]
+    costate_end = last.costates[int(np.argmax(last.arcs)), -1]
+    miss = np.asarray(context.nodes[-1], dtype=float) - problem.xf
+    # rounding: each state's last digits (about 4.5 eps), at the size of its own motion
+    motion = np.max(np.abs(np.asarray(context.nodes, dtype=float) - problem.x0), axis=0)
+    motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
+    delta = abs(float(costate_end @ miss)) + float(np.abs(costate_end) @ (1e-15 * motion))
+    # far enough to decide: beyond TIME_TOL·tf the certificate fails whatever the bound is
+    s = np.concatenate([[0.0], final_time * np.geomspace(1e-12, 2 * TIME_TOL, _TIME_GRID)])
+    best = float("inf")
+    for side, u0 in ends:
+        w = min(float(problem.umax) - u0, u0 - float(problem.umin))
+        # φ(t) near t = 0 is λ(0)ᵀe^{−At}b; near tf it is λ(tf)ᵀe^{A s}b with s = tf − t
+        reach = (_first_gain(costate_start, A, b, -1.0, w, delta, s) if side == "start"
+                 else _first_gain(costate_end, A, b, 1.0, w, delta, s))
+        best = min(best, reach)
+    return best
 
 
 def _check_abnormal_hamiltonian(problem: Problem, groups, reasons: list[str],
                                 levels) -> tuple[np.ndarray, float, list[int]]:
     """:func:`_check_hamiltonian` for ``λ0 = 0`` (one input, linear: see
-    :func:`_holding_control`): ``|λᵀf| <= tol·‖λ‖‖f‖`` at every sample."""
+    :func:`_held_ends`): ``|λᵀf| <= tol·‖λ‖‖f‖`` at every sample."""
     scale = np.array([max(float(np.max(np.abs(g.phi))) for g in groups)])
     if not scale[0] > 0:
         reasons.append("the switching function vanishes identically (singular arc)")
