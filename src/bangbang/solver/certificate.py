@@ -7,6 +7,7 @@ that selects each arc's level, its zeros are exactly the switch times and simple
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -758,12 +759,22 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     return scale, max_abs_h, singular
 
 
+#: Per problem (immutable, hashed by identity): its held ends (every certificate asks).
+_HELD: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def _held_ends(problem: Problem) -> list[tuple[str, float]]:
     """``("start", u0)`` when ``A x0 + b u0 = 0`` for a ``u0`` strictly inside the bounds, and
     ``("end", u0)`` likewise for ``xf`` (one input, linear, a target point): the ends from
     which :func:`time_bound` can bound how much sooner the target could be reached."""
     if not problem.is_linear or problem.inputs != 1 or problem.target is not None:
         return []
+    if problem not in _HELD:
+        _HELD[problem] = _find_held_ends(problem)
+    return _HELD[problem]
+
+
+def _find_held_ends(problem: Problem) -> list[tuple[str, float]]:
     A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
     width = float(problem.umax - problem.umin)
     ends = []
@@ -789,6 +800,9 @@ TIME_NOTE = 1e-8
 #: Points of the geometric grid (1e-12·tf … 2·TIME_TOL·tf, ratio 1.05) on which φ is
 #: integrated.
 _TIME_GRID = 300
+#: The grid over ``tf``: far enough to decide (beyond ``TIME_TOL·tf`` the certificate fails
+#: whatever the bound is).
+_UNIT_GRID = np.concatenate([[0.0], np.geomspace(1e-12, 2 * TIME_TOL, _TIME_GRID)])
 #: Terms of the Taylor series of ``e^{±As} b`` on ``‖A‖ s <= 1/2`` (error below 1e-40).
 _SERIES_TERMS = 40
 
@@ -815,7 +829,36 @@ def _phi_from_end(costate: np.ndarray, A: np.ndarray, b: np.ndarray, sign: float
 
 def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarray) -> float:
     """The first ``s`` at which ``w ∫₀^s |φ|`` (bounded below) exceeds ``delta``, else
-    ``s[-1]``; φ is evaluated a chunk at a time (``expm`` beyond the series is costly)."""
+    ``s[-1]``.
+
+    A normal multiplier usually gets there within ``‖A‖ s <= 1e-3``: there φ is its Taylor
+    polynomial of degree 3 less a bound on the remainder, ``‖λ‖‖b‖(‖A‖s)⁴/24·e^{‖A‖s}``, and
+    costs four products.  Beyond, φ is evaluated in full a chunk at a time (``expm`` beyond
+    the long series is costly).  ``norm`` bounds both ``‖A‖₁`` and ``‖A‖∞``, so
+    ``|λᵀAᵏb| <= ‖λ‖₁ ‖b‖∞ normᵏ``."""
+    norm = max(float(np.abs(A).sum(axis=0).max()), float(np.abs(A).sum(axis=1).max()))
+    # the usual case first, in scalars: a normal multiplier is past delta at the first point
+    phi0, slope = float(costate @ b), float(costate @ (A @ b))
+    step = float(s[1])
+    drop = abs(slope) * step + float(np.linalg.norm(costate, 1)) * float(np.abs(b).max()) * (
+        norm * step) ** 2 * math.exp(norm * step)
+    if 0.5 * w * max(abs(phi0) - drop, 0.0) * step > delta:
+        return step
+    near = int(np.searchsorted(s, 1e-3 / norm, side="right")) if norm > 0 else len(s)
+    if near >= 2:
+        v, terms = b.astype(float), []
+        for j in range(4):
+            terms.append(float(costate @ v))
+            v = sign * (A @ v) / (j + 1)
+        x = norm * s[:near]
+        remainder = (float(np.linalg.norm(costate, 1)) * float(np.abs(b).max()) * x**4 / 24
+                     * np.exp(x))
+        phi = np.maximum(np.abs(np.polynomial.polynomial.polyval(s[:near], terms))
+                         - remainder, 0.0)
+        gains = 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:]) * np.diff(s[:near]))
+        beyond = np.flatnonzero(gains > delta)
+        if beyond.size:
+            return float(s[beyond[0] + 1])
     total, start = 0.0, 0
     while start < len(s) - 1:
         stop = min(len(s), start + 50)
@@ -862,8 +905,7 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     motion = np.max(np.abs(np.asarray(context.nodes, dtype=float) - problem.x0), axis=0)
     motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
     delta = abs(float(costate_end @ miss)) + float(np.abs(costate_end) @ (1e-15 * motion))
-    # far enough to decide: beyond TIME_TOL·tf the certificate fails whatever the bound is
-    s = np.concatenate([[0.0], final_time * np.geomspace(1e-12, 2 * TIME_TOL, _TIME_GRID)])
+    s = final_time * _UNIT_GRID
     best = float("inf")
     for side, u0 in ends:
         w = min(float(problem.umax) - u0, u0 - float(problem.umin))
