@@ -99,3 +99,19 @@ def test_a_state_that_moves_and_comes_back_is_reached(v0):
     sol = bangbang.solve(problem)
     assert sol.success and len(sol.switch_times) == 0, sol.message
     assert sol.final_time == pytest.approx(2 * np.arctan(v0), rel=1e-13)
+
+
+def test_linear_algebra_that_fails_inside_the_certificate_is_a_refusal(monkeypatch):
+    """LAPACK refusing inf/NaN co-state rows (fuzz seed 1064's other anchor) ended the whole
+    solve in an exception; it is now a certificate that fails and says why."""
+    import bangbang.solver.certificate as module
+
+    def overflow(*args, **kwargs):
+        raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+
+    problem = _oscillator(3.0)
+    monkeypatch.setattr(module, "_certify_in", overflow)
+    cert = certify(problem, [1, -1], [2.6], 7.6)
+    assert not cert.passed and "linear algebra failed" in cert.reasons[0]
+    sol = bangbang.solve(problem)  # no exception: a failed Solution with the reason
+    assert not sol.success and "linear algebra failed" in sol.message

@@ -244,8 +244,17 @@ def certify(problem: Problem, levels, switch_times, final_time: float, *,
     levels = np.asarray(levels, dtype=float)
     switch_times = np.asarray(switch_times, dtype=float)
     edges = np.concatenate([[0.0], switch_times, [final_time]])
-    context = problem.dynamics.pontryagin(problem.x0, levels, edges)
-    verdict = _certify_in(problem, context, levels, switch_times, final_time, tol)
+    try:
+        context = problem.dynamics.pontryagin(problem.x0, levels, edges)
+        verdict = _certify_in(problem, context, levels, switch_times, final_time, tol)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+        # co-states or samples that overflow (inf/NaN rows for LAPACK): no proof, said so;
+        # the solve goes on with its other starts instead of ending in an exception
+        return Certificate(
+            passed=False, scope="local", costate0=np.full(problem.n, np.nan),
+            reasons=[f"the certificate's linear algebra failed ({type(exc).__name__}: {exc}): "
+                     "the co-states overflow or lose every digit over this horizon"],
+            statement="no proof: the necessary conditions could not be evaluated")
     other = getattr(problem.dynamics, "other_anchor", None)
     if not verdict.passed and other is not None:
         # where the co-states span many orders of magnitude, the rounding of one anchor (λ(0)
