@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 from scipy.optimize import linprog
 
 import bangbang
@@ -377,3 +378,37 @@ def test_a_normal_multiplier_next_to_an_abnormal_point_bounds_its_miss_too():
     optimum = bangbang.solve(problem)
     assert optimum.success and optimum.final_time < 2.8214392 - 9e-5
     assert reaches_target(problem, optimum.control)
+
+
+def _near_abnormal_in_units(units):
+    """The near-abnormal control of the test above (switch 1e-5 of the half period early,
+    target 5e-9 inside), with the states in units ``units²`` apart (x → diag(1/u, u)·x)."""
+    from bangbang.solver.certificate import certify
+
+    A0, b0 = np.array([[0, 1], [-2, 0.0]]), np.array([0, 1.0])
+    t1 = np.pi / np.sqrt(2) * (1 - 1e-5)
+    tf = t1 + 0.6
+    reference = bangbang.TimeOptimalProblem(A0, b0, [0, 0], [1, 0])  # for its dynamics
+    end = reference.dynamics.endpoint(np.zeros(2), [1.0, -1.0], [0, t1, tf], False)[0]
+    lam = expm(-A0.T * tf) @ certify(bangbang.TimeOptimalProblem(A0, b0, [0, 0], end),
+                                     [1.0, -1.0], [t1], tf).costate0
+    target = end + 5e-9 * lam / np.linalg.norm(lam)
+    S = np.diag([1 / units, units])
+    scaled = bangbang.TimeOptimalProblem(S @ A0 @ np.linalg.inv(S), S @ b0, [0, 0], S @ target)
+    return certify(scaled, [1.0, -1.0], [t1], tf)
+
+
+@pytest.mark.parametrize("units", [1e8, 3e7])
+def test_the_time_bound_does_not_overflow_in_badly_scaled_units(units):
+    """A third review: at states 1e16 apart the bound's exp(‖A‖·1e-12·tf) overflowed, and
+    `certify` raised OverflowError instead of giving a verdict."""
+    _near_abnormal_in_units(units)
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: in states 1e10 apart the arcs are "
+                   "propagated in the user's units, whose rounding hides the miss of the "
+                   "target; a near-abnormal control missing it by 5e-9 then passes 6e-5 s too "
+                   "slow (as before this session); the cure is to shoot and certify in "
+                   "balanced coordinates")
+def test_badly_scaled_states_near_an_abnormal_point_are_refused():
+    assert not _near_abnormal_in_units(1e5).passed

@@ -247,7 +247,7 @@ def certify(problem: Problem, levels, switch_times, final_time: float, *,
     try:
         context = problem.dynamics.pontryagin(problem.x0, levels, edges)
         verdict = _certify_in(problem, context, levels, switch_times, final_time, tol)
-    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError) as exc:
         # co-states or samples that overflow (inf/NaN rows for LAPACK): no proof, said so;
         # the solve goes on with its other starts instead of ending in an exception
         return Certificate(
@@ -265,7 +265,7 @@ def certify(problem: Problem, levels, switch_times, final_time: float, *,
             try:
                 second = _certify_in(problem, alternative, levels, switch_times, final_time,
                                      tol)
-            except (np.linalg.LinAlgError, ValueError):
+            except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
                 # the other anchor overflowed (fuzz seed 1064 with e^{-Aᵀ tf} beyond double
                 # range): it gives no second opinion, and the first verdict stands
                 return verdict
@@ -298,6 +298,15 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                                                     levels, abnormal=costates.abnormal)
     sign_margin, violations = _check_signs(context, costate0, groups, levels, expected, scale,
                                            singular, reasons)
+    if costates.abnormal:
+        # the null vector came from rows equilibrated in the states' units: φ must vanish at
+        # every switch against its own size, which no change of units moves
+        at_switches = np.array([context.phi_at(float(t), costate0) for t in switch_times])
+        if at_switches.size and float(np.max(np.abs(at_switches))) > (
+                COSTATE_RESIDUAL_TOL * float(scale[0])):
+            reasons.append(
+                f"the abnormal multiplier does not make φ vanish at the switches (max "
+                f"|φ(t_i)|/max|φ| = {float(np.max(np.abs(at_switches))) / scale[0]:.1e})")
     min_slope = _check_switch_slopes(context, costate0, expected, switch_times,
                                      scale / final_time, singular, reasons)
     nested = problem.is_linear and _reachable_sets_nested(problem)
@@ -685,8 +694,8 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
             reasons.append(
                 "the only multipliers with the right signs are abnormal (λ0 = 0: H = λᵀf), "
                 "and what a miss of the target is worth in time can be bounded only for a "
-                "linear system whose start is held at rest (docs/certificate.md), so nothing "
-                "is proven; this may still be the optimum")
+                "linear system whose start or target is held at rest (docs/certificate.md), so "
+                "nothing is proven; this may still be the optimum")
         elif residual > COSTATE_RESIDUAL_TOL:
             reasons.append(
                 f"the co-state BVP has no solution (relative residual {residual:.1e}): no λ"
@@ -783,6 +792,21 @@ def _held_ends(problem: Problem) -> list[tuple[str, float]]:
     return _HELD[problem]
 
 
+#: Per problem: ``A`` balanced, ``D⁻¹AD``, and the diagonal of ``D`` (:func:`time_bound`).
+_BALANCED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _balanced(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """``(D⁻¹AD, diag D)`` by LAPACK's balancing (powers of 2, no permutation), cached."""
+    if problem not in _BALANCED:
+        from scipy.linalg import matrix_balance
+
+        balanced, (scaling, _) = matrix_balance(problem.dynamics.A, permute=False,
+                                                separate=True)
+        _BALANCED[problem] = (balanced, scaling)
+    return _BALANCED[problem]
+
+
 def _find_held_ends(problem: Problem) -> list[tuple[str, float]]:
     A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
     width = float(problem.umax - problem.umin)
@@ -849,10 +873,11 @@ def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarra
     # the usual case first, in scalars: a normal multiplier is past delta at the first point
     phi0, slope = float(costate @ b), float(costate @ (A @ b))
     step = float(s[1])
-    drop = abs(slope) * step + float(np.linalg.norm(costate, 1)) * float(np.abs(b).max()) * (
-        norm * step) ** 2 * math.exp(norm * step)
-    if 0.5 * w * max(abs(phi0) - drop, 0.0) * step > delta:
-        return step
+    if norm * step <= 1.0:
+        drop = abs(slope) * step + float(np.linalg.norm(costate, 1)) * float(
+            np.abs(b).max()) * (norm * step) ** 2 * math.exp(norm * step)
+        if 0.5 * w * max(abs(phi0) - drop, 0.0) * step > delta:
+            return step
     near = int(np.searchsorted(s, 1e-3 / norm, side="right")) if norm > 0 else len(s)
     if near >= 2:
         v, terms = b.astype(float), []
@@ -904,7 +929,10 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     ends = _held_ends(problem)
     if not ends:
         return float("nan")
-    A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
+    # φ in balanced coordinates (D⁻¹AD, D⁻¹b, Dλ: the same φ): in states 1e15 apart e^{As}'s
+    # small entries are lost to rounding, and the bound came out 20× too small (a review)
+    A, scaling = _balanced(problem)
+    b = np.asarray(problem.dynamics.B).reshape(-1) / scaling
     first = min(groups, key=lambda g: int(np.min(g.arcs)))
     last = max(groups, key=lambda g: int(np.max(g.arcs)))
     costate_start = first.costates[int(np.argmin(first.arcs)), 0]
@@ -919,8 +947,9 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     for side, u0 in ends:
         w = min(float(problem.umax) - u0, u0 - float(problem.umin))
         # φ(t) near t = 0 is λ(0)ᵀe^{−At}b; near tf it is λ(tf)ᵀe^{A s}b with s = tf − t
-        reach = (_first_gain(costate_start, A, b, -1.0, w, delta, s) if side == "start"
-                 else _first_gain(costate_end, A, b, 1.0, w, delta, s))
+        reach = (_first_gain(costate_start * scaling, A, b, -1.0, w, delta, s)
+                 if side == "start" else
+                 _first_gain(costate_end * scaling, A, b, 1.0, w, delta, s))
         best = min(best, reach)
     return best
 
@@ -928,23 +957,28 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
 def _check_abnormal_hamiltonian(problem: Problem, groups, reasons: list[str],
                                 levels) -> tuple[np.ndarray, float, list[int]]:
     """:func:`_check_hamiltonian` for ``λ0 = 0`` (one input, linear: see
-    :func:`_held_ends`): ``|λᵀf| <= tol·‖λ‖‖f‖`` at every sample."""
+    :func:`_held_ends`): ``max |λᵀf| <= tol·max Σ|λ_i f_i|`` over the samples.
+
+    Against its own terms ``Σ|λ_i f_i|``, which do not change with the units of the states
+    (``‖λ‖‖f‖`` does: in units 1e14 apart a normal multiplier with a large ‖λ‖, λᵀf = −1,
+    passed as abnormal, and its time bound then proved nothing — an independent review)."""
     scale = np.array([max(float(np.max(np.abs(g.phi))) for g in groups)])
     if not scale[0] > 0:
         reasons.append("the switching function vanishes identically (singular arc)")
         scale = np.ones(1)
     levels = np.asarray(levels, dtype=float)
-    worst = max_abs_h = 0.0
+    max_abs_h = terms = 0.0
     for g in groups:
         for row, arc in enumerate(g.arcs):
             f = g.states[row] @ problem.dynamics.A.T + levels[arc] * problem.dynamics.B
-            terms = np.linalg.norm(g.costates[row], axis=-1) * np.linalg.norm(f, axis=-1)
+            terms = max(terms, float(np.max(np.sum(np.abs(g.costates[row] * f), axis=-1))))
             max_abs_h = max(max_abs_h, float(np.max(np.abs(g.work[row]))))
-            worst = max(worst, float(np.max(np.abs(g.work[row])
-                                            / np.maximum(terms, 1e-300))))
+    # against the largest terms on the trajectory (where λ and f are nearly orthogonal
+    # component by component, both vanish and their ratio is rounding over rounding)
+    worst = max_abs_h / max(terms, 1e-300)
     if worst > HAMILTONIAN_TOL:
         reasons.append(f"H = λᵀf is not identically zero for the abnormal multiplier "
-                       f"(max |λᵀf|/(‖λ‖‖f‖) = {worst:.1e})")
+                       f"(max |λᵀf| / Σ|λ_i f_i| = {worst:.1e})")
     return scale, max_abs_h, []
 
 
