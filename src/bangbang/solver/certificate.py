@@ -729,7 +729,7 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     and the inputs whose φ vanishes identically (several inputs: singular, not unique).
 
     An abnormal multiplier (``λ0 = 0``, ``‖λ(0)‖ = 1``) has ``H = λᵀf``, with no 1 to measure
-    it against: each sample's ``|λᵀf|`` is judged against ``‖λ‖‖f‖`` there."""
+    it against: :func:`_check_abnormal_hamiltonian` judges it against its own terms."""
     if abnormal:
         return _check_abnormal_hamiltonian(problem, groups, reasons, levels)
     scale = np.max([np.max(np.abs(_columns(g.phi)), axis=(0, 1)) for g in groups], axis=0)
