@@ -9,6 +9,7 @@ from .problem import TimeOptimalProblem
 __all__ = [
     "RESOLVABLE_GROWTH",
     "held_at_rest",
+    "holding_controls",
     "separation_reason",
     "transition_growth",
     "unreachable_reason",
@@ -99,17 +100,25 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
     ones: they grow with time, so the LP start's doubling brackets the minimum time and the
     certificate's extremal is globally time-optimal.
     """
+    return bool(holding_controls(problem))
+
+
+def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
+    """``("start", u0)`` when ``A x0 + b u0 = 0`` for a ``u0`` strictly inside the bounds, and
+    ``("end", u0)`` likewise for ``xf`` (a target point only; one input)."""
     A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
     width = problem.umax - problem.umin
-    for x in (problem.x0, problem.xf) if problem.target is None else (problem.x0,):
+    ends = [("start", problem.x0)] + ([("end", problem.xf)] if problem.target is None else [])
+    held = []
+    for side, x in ends:
         drift = A @ x
         u0 = -float(drift @ b) / float(b @ b)
         residual = float(np.linalg.norm(drift + b * u0))
         size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
         if residual <= 1e-9 * size or not np.any(drift):
             if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
-                return True
-    return False
+                held.append((side, u0))
+    return held
 
 
 #: Largest growth ``‖e^{AT}‖`` over the horizon at which the end conditions can still be met

@@ -24,7 +24,7 @@ from ..core.display import Rows, html_table, markdown_table
 from ..core.errors import SolveError
 from ..core.threads import owns_blas_threads
 from ..linear.problem import TimeOptimalProblem
-from ..linear.reach import held_at_rest
+from ..linear.reach import held_at_rest, holding_controls
 from .shooting import end_conditions, maneuver_size
 
 __all__ = ["Certificate", "certify", "intermediate_designs", "resolved_arc"]
@@ -788,7 +788,7 @@ def _held_ends(problem: Problem) -> list[tuple[str, float]]:
     if not problem.is_linear or problem.inputs != 1 or problem.target is not None:
         return []
     if problem not in _HELD:
-        _HELD[problem] = _find_held_ends(problem)
+        _HELD[problem] = holding_controls(cast(TimeOptimalProblem, problem))
     return _HELD[problem]
 
 
@@ -806,20 +806,6 @@ def _balanced(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
         _BALANCED[problem] = (balanced, scaling)
     return _BALANCED[problem]
 
-
-def _find_held_ends(problem: Problem) -> list[tuple[str, float]]:
-    A, b = problem.dynamics.A, np.asarray(problem.dynamics.B).reshape(-1)
-    width = float(problem.umax - problem.umin)
-    ends = []
-    for side, x in (("start", problem.x0), ("end", problem.xf)):
-        drift = A @ x
-        u0 = -float(drift @ b) / float(b @ b)
-        size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
-        if np.any(drift) and float(np.linalg.norm(drift + b * u0)) > 1e-9 * size:
-            continue
-        if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
-            ends.append((side, u0))
-    return ends
 
 
 #: Largest bound on how much sooner the target could be reached, relative to tf, that a
@@ -840,18 +826,13 @@ _UNIT_GRID = np.concatenate([[0.0], np.geomspace(1e-12, 2 * TIME_TOL, _TIME_GRID
 _SERIES_TERMS = 40
 
 
-def _phi_from_end(costate: np.ndarray, A: np.ndarray, b: np.ndarray, sign: float,
-                  s: np.ndarray) -> np.ndarray:
-    """``costateᵀ e^{sign·A s} b`` at each ``s``: by the Taylor series where
-    ``‖A‖₁ s <= 1/2``, by ``expm`` beyond (``s`` measured from the end concerned)."""
-    norm = float(np.abs(A).sum(axis=0).max())
-    near = s * norm <= 0.5
+def _phi_from_end(coefficients: np.ndarray, costate: np.ndarray, A: np.ndarray, b: np.ndarray,
+                  sign: float, s: np.ndarray) -> np.ndarray:
+    """``costateᵀ e^{sign·A s} b`` at each ``s`` (measured from the end concerned): by the
+    Taylor series (``coefficients``, :func:`_first_gain`) where ``‖A‖₁ s <= 1/2``, by
+    ``expm`` beyond."""
+    near = s * float(np.abs(A).sum(axis=0).max()) <= 0.5
     out = np.empty(len(s))
-    coefficients = np.empty(_SERIES_TERMS)
-    v = b.astype(float)
-    for j in range(_SERIES_TERMS):
-        coefficients[j] = costate @ v
-        v = sign * (A @ v) / (j + 1)
     out[near] = np.polynomial.polynomial.polyval(s[near], coefficients)
     if not np.all(near):
         from scipy.linalg import expm
@@ -864,13 +845,12 @@ def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarra
     """The first ``s`` at which ``w ∫₀^s |φ|`` (bounded below) exceeds ``delta``, else
     ``s[-1]``.
 
-    A normal multiplier usually gets there within ``‖A‖ s <= 1e-3``: there φ is its Taylor
-    polynomial of degree 3 less a bound on the remainder, ``‖λ‖‖b‖(‖A‖s)⁴/24·e^{‖A‖s}``, and
-    costs four products.  Beyond, φ is evaluated in full a chunk at a time (``expm`` beyond
-    the long series is costly).  ``norm`` bounds both ``‖A‖₁`` and ``‖A‖∞``, so
-    ``|λᵀAᵏb| <= ‖λ‖₁ ‖b‖∞ normᵏ``."""
+    A normal multiplier usually gets there at the first grid point: there
+    ``|φ| >= |φ(0)| − |λᵀAb| s − ‖λ‖₁‖b‖∞(norm·s)²e^{norm·s}`` decides it in a few scalar
+    products (``norm`` bounds both ``‖A‖₁`` and ``‖A‖∞``, so ``|λᵀAᵏb| <= ‖λ‖₁ ‖b‖∞
+    normᵏ``).  Otherwise φ is evaluated in full a chunk at a time (``expm`` beyond the
+    Taylor series is costly)."""
     norm = max(float(np.abs(A).sum(axis=0).max()), float(np.abs(A).sum(axis=1).max()))
-    # the usual case first, in scalars: a normal multiplier is past delta at the first point
     phi0, slope = float(costate @ b), float(costate @ (A @ b))
     step = float(s[1])
     if norm * step <= 1.0:
@@ -878,25 +858,15 @@ def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarra
             np.abs(b).max()) * (norm * step) ** 2 * math.exp(norm * step)
         if 0.5 * w * max(abs(phi0) - drop, 0.0) * step > delta:
             return step
-    near = int(np.searchsorted(s, 1e-3 / norm, side="right")) if norm > 0 else len(s)
-    if near >= 2:
-        v, terms = b.astype(float), []
-        for j in range(4):
-            terms.append(float(costate @ v))
-            v = sign * (A @ v) / (j + 1)
-        x = norm * s[:near]
-        remainder = (float(np.linalg.norm(costate, 1)) * float(np.abs(b).max()) * x**4 / 24
-                     * np.exp(x))
-        phi = np.maximum(np.abs(np.polynomial.polynomial.polyval(s[:near], terms))
-                         - remainder, 0.0)
-        gains = 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:]) * np.diff(s[:near]))
-        beyond = np.flatnonzero(gains > delta)
-        if beyond.size:
-            return float(s[beyond[0] + 1])
+    coefficients = np.empty(_SERIES_TERMS)  # costateᵀ (sign·A)ʲ b / j!, once for all chunks
+    v = b.astype(float)
+    for k in range(_SERIES_TERMS):
+        coefficients[k] = costate @ v
+        v = sign * (A @ v) / (k + 1)
     total, start = 0.0, 0
     while start < len(s) - 1:
         stop = min(len(s), start + 50)
-        phi = np.abs(_phi_from_end(costate, A, b, sign, s[start:stop]))
+        phi = np.abs(_phi_from_end(coefficients, costate, A, b, sign, s[start:stop]))
         # a lower bound of the integral: each interval at half the smaller of its end values
         gains = total + 0.5 * w * np.cumsum(np.minimum(phi[:-1], phi[1:])
                                             * np.diff(s[start:stop]))
