@@ -344,3 +344,48 @@ def test_a_miss_in_a_state_of_small_units_is_not_hidden_by_the_norm():
     refused = certify(moved, sol.levels, sol.switch_times, sol.final_time)
     assert passed.passed and not refused.passed
     assert any("in state x4" in reason for reason in refused.reasons), refused.reasons
+
+
+OSCILLATOR = (np.array([[0.0, 1.0], [-2.0, 0.0]]), np.array([0.0, 1.0]))
+
+
+def _in_units(units, target):
+    """The oscillator x'' + 2x = u from rest to ``target``, with x → diag(1/u, u)·x."""
+    S = np.diag([1 / units, units])
+    A, b = OSCILLATOR
+    return bangbang.TimeOptimalProblem(S @ A @ np.linalg.inv(S), S @ b, [0, 0],
+                                       S @ np.asarray(target, dtype=float))
+
+
+@pytest.mark.parametrize("units", [1e5, 1e8])
+@pytest.mark.parametrize("target", [[0.5, 0.0], [0.3, 0.4], [-1.2, 0.3]])
+def test_an_oscillator_in_states_far_apart_is_certified_as_in_its_own_units(units, target):
+    """States 1e10 to 1e16 apart: before the exponentials were balanced, the co-state BVP
+    was solved in each state's units and H judged against ‖λ‖‖f‖, (0.5, 0) failed at 1e16
+    ("the states grow by 1.4e16"), and with H judged by its own terms (-1.2, 0.3) came out
+    with H = 0.17."""
+    unit = bangbang.solve(_in_units(1.0, target))
+    scaled = bangbang.solve(_in_units(units, target))
+    assert unit.success and unit.certificate.scope == "global"
+    assert scaled.success and scaled.certificate.scope == "global", scaled.message
+    assert scaled.final_time == pytest.approx(unit.final_time, rel=1e-12)
+    np.testing.assert_allclose(scaled.switch_times, unit.switch_times, rtol=1e-12)
+
+
+def test_an_end_just_off_rest_is_held_in_no_units():
+    """(0.3, 3e-9) is 3e-9 off rest for x'' + 2x = u: in states 1e10 apart ‖A xf + b u0‖₂
+    was below 1e-9 of ‖A xf‖₂, the end counted as held, and the certificate's time bound
+    taken from it was 60 times too small."""
+    from bangbang.linear.reach import holding_controls
+
+    for units in (1.0, 1e5):
+        assert [side for side, _ in holding_controls(_in_units(units, [0.3, 3e-9]))] == ["start"]
+        assert len(holding_controls(_in_units(units, [0.3, 0.0]))) == 2
+
+
+def test_the_growth_over_the_horizon_is_the_same_in_any_units():
+    from bangbang.linear.reach import transition_growth
+
+    unit = transition_growth(_in_units(1.0, [1.0, 0.0]), 3.0)
+    assert 1 <= unit < 3
+    assert transition_growth(_in_units(1e8, [1.0, 0.0]), 3.0) == pytest.approx(unit, rel=1.0)

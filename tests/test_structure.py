@@ -405,10 +405,14 @@ def test_the_time_bound_does_not_overflow_in_badly_scaled_units(units):
     _near_abnormal_in_units(units)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: in states 1e10 apart the arcs are "
-                   "propagated in the user's units, whose rounding hides the miss of the "
-                   "target; a near-abnormal control missing it by 5e-9 then passes 6e-5 s too "
-                   "slow (as before this session); the cure is to shoot and certify in "
-                   "balanced coordinates")
-def test_badly_scaled_states_near_an_abnormal_point_are_refused():
-    assert not _near_abnormal_in_units(1e5).passed
+@pytest.mark.parametrize("units", [1e3, 1e5, 1e8])
+def test_badly_scaled_states_near_an_abnormal_point_are_refused(units):
+    """The near-abnormal control, 6e-5 s too slow, in states up to 1e16 apart: it was
+    certified in units 1e10 apart (a known gap for a session), for three reasons, each
+    tested in tests/test_scales.py: the end counted as held by ‖·‖₂ where it is 3e-9 off rest,
+    H was judged against ‖λ‖‖f‖ (0.83 passed), and the co-state BVP lost λ's small
+    component.  The verdict is now the one of unit coordinates, for the same reason."""
+    unit = _near_abnormal_in_units(1.0)
+    scaled = _near_abnormal_in_units(units)
+    assert not unit.passed and not scaled.passed
+    assert scaled.reasons[0].split(":")[0] == unit.reasons[0].split(":")[0], scaled.reasons

@@ -23,6 +23,13 @@ BACKWARD_GROWTH = 1e8
 #: forward), so a failed certificate is judged again in the other anchor
 #: (:meth:`LinearDynamics.other_anchor`).
 ALTERNATE_GROWTH = 1e6
+#: The exponentials are taken of ``D⁻¹ A D``, and :meth:`LinearDynamics.growth` measured in
+#: it (``D`` LAPACK's diagonal balancing, powers of 2, so exact) when that shrinks ``‖A‖₁``
+#: by more than this factor.  In states 1e16 apart (x → diag(1e-8, 1e8) x of an oscillator)
+#: ``‖e^{A t}‖₁`` is 1e16 though nothing grows, and unbalanced, the shooting stalled at
+#: iteration 6 with a miss of 7.5e-9, on a target it reaches and certifies balanced.  Below
+#: this gain balancing changes answers only in their last bits; no fuzz matrix comes near it.
+BALANCE_GAIN = 16.0
 
 
 class LinearDynamics:
@@ -71,6 +78,37 @@ class LinearDynamics:
             self._modal_rows = _real_left_eigenvectors(self.A)
         return self._modal_rows
 
+    @property
+    def balancing(self) -> np.ndarray | None:
+        """The diagonal ``D`` (powers of 2) of :data:`BALANCE_GAIN`, or None when ``A`` is
+        balanced enough as it is; computed once."""
+        if "_balancing" not in self.__dict__:
+            self._balancing = _balancing(self.A)
+        return self._balancing
+
+    def _expm(self, M: np.ndarray) -> np.ndarray:
+        """``expm`` of a stack of ``A t`` blocks (``(k, n, n)``) or of augmented arc
+        matrices (``(k, n + 1, n + 1)``), in balanced coordinates when :attr:`balancing`
+        says so; the similarity is exact."""
+        D = self.balancing
+        if D is None:
+            return expm(M)
+        scale = np.append(D, np.ones(M.shape[-1] - self.n))
+        E = expm(M * (scale[None, None, :] / scale[None, :, None]))
+        return E * (scale[None, :, None] / scale[None, None, :])
+
+    def growth(self, matrices: np.ndarray, costate: bool = False) -> float:
+        """``max ‖M‖₁`` over a stack of state transitions ``e^{A t}`` (or co-state ones,
+        ``costate=True``), in the balanced coordinates of :attr:`balancing`: how much the
+        states grow, which a change of their units does not alter (inf on overflow)."""
+        D = self.balancing
+        if D is not None:
+            ratio = D[:, None] / D[None, :] if costate else D[None, :] / D[:, None]
+            matrices = matrices * ratio
+        with np.errstate(over="ignore", invalid="ignore"):
+            growth = float(np.max(np.abs(matrices).sum(axis=-2)))
+        return growth if np.isfinite(growth) else float("inf")
+
     def rhs(self, x: np.ndarray, u: float) -> np.ndarray:
         """The vector field ``A x + B u``."""
         return self.A @ x + self.B * u
@@ -97,7 +135,7 @@ class LinearDynamics:
         """
         levels = np.asarray(levels, dtype=float)
         transitions = self.costate_transition(edges)  # Ψ at 0, each switch, tf: kept
-        growth = float(np.linalg.norm(transitions[-1], 1))
+        growth = self.growth(transitions[-1:], costate=True)
         if self._anchors_at_tf(growth, edges[-1]):
             return BackwardLinearPontryagin(self, x0, levels, edges, transitions)
         return LinearPontryagin(self, x0, levels, edges, transitions)
@@ -106,7 +144,7 @@ class LinearDynamics:
         """The view :meth:`pontryagin` did not choose, when the co-states grow by more than
         :data:`ALTERNATE_GROWTH` over the horizon (else None: forward is accurate)."""
         levels = np.asarray(levels, dtype=float)
-        growth = float(np.linalg.norm(self.costate_transition([edges[-1]])[0], 1))
+        growth = self.growth(self.costate_transition([edges[-1]]), costate=True)
         if growth <= ALTERNATE_GROWTH:
             return None
         if self._anchors_at_tf(growth, edges[-1]):
@@ -121,7 +159,7 @@ class LinearDynamics:
         tf)."""
         return not growth <= BACKWARD_GROWTH or (
             growth > ALTERNATE_GROWTH
-            and float(np.linalg.norm(self.transitions([final_time])[0], 1)) < growth)
+            and self.growth(self.transitions([final_time])) < growth)
 
     def _augmented(self, levels: np.ndarray, durations: np.ndarray) -> np.ndarray:
         n = self.n
@@ -152,17 +190,21 @@ class LinearDynamics:
         # and of time (a column of unit size per Δt was not: 3e-14 in time units of 1e-9)
         # (the ratio is a power of 2, so the scaling is exact; ‖A Δt‖₁ = ‖A‖₁ |Δt|, computed
         # once per dynamics, keeps this at a few µs a call)
+        # (measured in the balanced coordinates the exponential is taken in: there the drive
+        # column has each state's own scale)
         M = self._augmented(levels, durations)
         n = self.n
-        column = np.abs(M[:, :n, n]).sum(axis=1)
+        D = self.balancing
+        column = np.abs(M[:, :n, n] if D is None else M[:, :n, n] / D).sum(axis=1)
         if "_block_norm" not in self.__dict__:
-            self._block_norm = float(np.abs(self.A).sum(axis=0).max())
+            self._block_norm = float(np.abs(self.A if D is None else
+                                            self.A * D[None, :] / D[:, None]).sum(axis=0).max())
         size = np.abs(np.asarray(durations, dtype=float).reshape(-1)) * (self._block_norm or 1.0)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             _, exponent = np.frexp(column / size)
         ratio = np.where((column > 0) & (size > 0), np.ldexp(1.0, exponent), 1.0)
         M[:, :n, n] /= ratio[:, None]
-        E = expm(M)
+        E = self._expm(M)
         E[:, :n, n] *= ratio[:, None]
         # the last row is exactly (0 … 0, 1); expm's rounding leaves ~1e-17 there, which
         # multiplies x (1e6 in the benchmark at d = 1e6) into the next arc's "1", and so by
@@ -174,7 +216,7 @@ class LinearDynamics:
     def transitions(self, times) -> np.ndarray:
         """``e^{A t}`` for each ``t`` (shape ``(len(times), n, n)``)."""
         times = np.asarray(times, dtype=float).reshape(-1)
-        return expm(self.A[None, :, :] * times[:, None, None])
+        return self._expm(self.A[None, :, :] * times[:, None, None])
 
     def states_at(self, nodes, levels, edges, t) -> np.ndarray:
         """Exact states at arbitrary times ``t`` inside ``[edges[0], edges[-1]]``.
@@ -430,6 +472,23 @@ def make_dynamics(A, B) -> LinearDynamics:
         if modal:
             return ModalDynamics(A, B)
     return LinearDynamics(A, B)
+
+
+def _balancing(A: np.ndarray) -> np.ndarray | None:
+    """LAPACK's balancing ``D`` of ``A`` (no permutation) if it shrinks ``‖A‖₁`` by more
+    than :data:`BALANCE_GAIN`, else None."""
+    from scipy.linalg import matrix_balance
+
+    if A.size == 0 or not np.any(A):
+        return None
+    with np.errstate(all="ignore"):  # entries near the over- or underflow threshold
+        _, (D, _) = matrix_balance(A, permute=False, separate=True)
+        balanced = A * D[None, :] / D[:, None]
+        gain = np.abs(A).sum(axis=0).max() / np.abs(balanced).sum(axis=0).max()
+    if not (np.all(np.isfinite(D)) and np.all(D > 0) and np.all(np.isfinite(balanced))
+            and gain > BALANCE_GAIN):
+        return None
+    return D
 
 
 def _real_left_eigenvectors(A: np.ndarray) -> np.ndarray | None:

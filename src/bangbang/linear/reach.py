@@ -103,6 +103,12 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
     return bool(holding_controls(problem))
 
 
+#: Relative residual of ``A x + b u0 = 0``, each state against its own terms
+#: ``|A||x| + |b||u0|``, below which an end counts as held (:func:`holding_controls`).  The
+#: certificate's time bound allows for what such a residual is worth.
+HOLDING_TOL = 1e-9
+
+
 def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
     """``("start", u0)`` when ``A x0 + b u0 = 0`` for a ``u0`` strictly inside the bounds, and
     ``("end", u0)`` likewise for ``xf`` (a target point only; one input)."""
@@ -113,9 +119,12 @@ def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
     for side, x in ends:
         drift = A @ x
         u0 = -float(drift @ b) / float(b @ b)
-        residual = float(np.linalg.norm(drift + b * u0))
-        size = max(float(np.linalg.norm(drift)), float(np.linalg.norm(b)) * abs(u0), 1e-300)
-        if residual <= 1e-9 * size or not np.any(drift):
+        # state by state against its own terms, which no change of the states' units alters
+        # (in units 1e10 apart a target 3e-9 off rest passed as held by ‖·‖₂, and the time
+        # bound from it said 1e-6 s where 6e-5 s was due: an independent review)
+        residual = np.abs(drift + b * u0)
+        terms = np.abs(A) @ np.abs(x) + np.abs(b) * abs(u0)
+        if np.all(residual <= HOLDING_TOL * terms) or not np.any(drift):
             if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
                 held.append((side, u0))
     return held
@@ -130,17 +139,15 @@ RESOLVABLE_GROWTH = 1e12
 
 
 def transition_growth(problem: TimeOptimalProblem, horizon: float) -> float:
-    """``‖e^{A T}‖₁``: how much the states grow over the horizon ``T`` (inf when it
-    overflows).
+    """``‖e^{A T}‖₁`` in balanced coordinates (:meth:`LinearDynamics.growth`): how much the
+    states grow over the horizon ``T`` (inf when it overflows).
 
     The co-states anchored at ``tf``, ``λ(t) = e^{Aᵀ(tf − t)} λ(tf)``, grow by as much.
     Strongly damped modes grow backward (``e^{−A T}``) but decay in that anchoring, which the
     certificate takes when they are large: the backward growth limits no digit (the fuzz's
     seed 5, seven stable modes with ``‖e^{−A T}‖ = 2e18``, was called unresolvable by it)."""
     with np.errstate(over="ignore", invalid="ignore"):
-        maps = problem.dynamics.transitions([horizon])
-        growth = float(np.max(np.abs(maps).sum(axis=1)))
-    return growth if np.isfinite(growth) else float("inf")
+        return problem.dynamics.growth(problem.dynamics.transitions([horizon]))
 
 
 def unresolvable_reason(problem: TimeOptimalProblem, horizon: float) -> str | None:

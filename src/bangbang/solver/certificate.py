@@ -627,6 +627,21 @@ def _check_each_state(problem: Problem, context, groups) -> str | None:
             f"{miss[worst]:.1e}, against a motion of {scale[worst]:.1e} of that state")
 
 
+def _motion_units(problem: Problem, context) -> np.ndarray:
+    """Each state's motion (from ``x0`` to the switch states and ``xf``), rounded to a power
+    of 2 and floored at 1e-8 of the largest: units in which no state is much larger than
+    another, whatever units the user's are."""
+    nodes = np.asarray(context.nodes, dtype=float)
+    motion = np.max(np.abs(nodes - problem.x0), axis=0)
+    if problem.target is None:
+        motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
+    largest = float(np.max(motion)) if motion.size else 0.0
+    if not (np.isfinite(largest) and largest > 0):
+        return np.ones(problem.n)
+    _, exponent = np.frexp(np.maximum(motion, 1e-8 * largest))
+    return np.ldexp(1.0, exponent)
+
+
 class _Costates(NamedTuple):
     costate0: np.ndarray
     residual: float  #: relative residual of the co-state BVP
@@ -656,13 +671,23 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
     norms = np.linalg.norm(rows, axis=1)
     norms[norms == 0] = 1.0
     rows, rhs = rows / norms[:, None], rhs / norms
-    costate0, _, rank, _ = np.linalg.lstsq(rows, rhs, rcond=None)
+    # and the unknowns in the units of each state's motion (powers of 2, exact): the rank,
+    # the null space and the residual are then the same in any units of the states.  In
+    # states 1e16 apart (x → diag(1e-8, 1e8) x of an oscillator) λ(0)'s small component was
+    # lost below the large one's rounding, and H came out 0.17 where the optimum has 0.
+    # (Not by the rows' own column sizes: a column of rounding, 2.5e-29 where the exact
+    # entry is 0, was blown up to full weight.)
+    columns = _motion_units(problem, context)
+    rows = rows / columns
+    scaled, _, rank, _ = np.linalg.lstsq(rows, rhs, rcond=None)
     residual = float(
-        np.linalg.norm(rows @ costate0 - rhs)
-        / (np.linalg.norm(rows, 2) * np.linalg.norm(costate0) + 1.0)
+        np.linalg.norm(rows @ scaled - rhs)
+        / (np.linalg.norm(rows, 2) * np.linalg.norm(scaled) + 1.0)
     )
+    costate0 = scaled / columns
     note = ""
-    null = _null_space_of(rows) if rank < problem.n else np.zeros((problem.n, 0))
+    null = (_null_space_of(rows) / columns[:, None] if rank < problem.n
+            else np.zeros((problem.n, 0)))
     normal = residual <= COSTATE_RESIDUAL_TOL
     if null.shape[1] and normal:
         # fewer independent conditions than states (a degenerate structure): λ(0) ranges over
@@ -680,8 +705,9 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
         candidate, abnormal = _best_multiplier(context, np.zeros(problem.n), null, levels,
                                                problem)
         if abnormal:
-            costate0 = candidate / np.linalg.norm(candidate)
-            residual = float(np.linalg.norm(rows @ costate0) / np.linalg.norm(rows, 2))
+            costate0 = candidate / np.linalg.norm(candidate * columns)
+            residual = float(np.linalg.norm(rows @ (costate0 * columns))
+                             / np.linalg.norm(rows, 2))
             note = ("; the multiplier is abnormal (λ0 = 0: no λ with H = 1 + λᵀf = 0 has the "
                     "right signs, and one with H = λᵀf = 0 has): the target lies where the "
                     "reachable set's boundary stops moving outward, e.g. the turning point of "
@@ -757,16 +783,18 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     max_abs_h = max(float(np.max(np.abs(1.0 + g.work))) for g in groups)
     work_scale = max(float(np.max(np.abs(g.work))) for g in groups)
     if problem.is_linear:
-        # each sample's rounding of λᵀf is relative to its own terms, Σ|λ_i f_i| <=
-        # ‖λ(t)‖‖f(t)‖, not to the sum (large co-states of a strongly damped mode cancel in
-        # it), and never to another sample's
+        # each sample's rounding of λᵀf is relative to its own terms Σ|λ_i f_i|, not to the
+        # sum (large co-states of a strongly damped mode cancel in it), never to another
+        # sample's, and not to ‖λ(t)‖‖f(t)‖, which changes with the units of the states (in
+        # units 1e16 apart it let H = 0.83 pass, and a control 6e-5 s too slow was certified
+        # "global": an independent review's case)
         A, B = problem.dynamics.A, problem.dynamics.B
         worst = 0.0
         for g in groups:
             drive = (np.asarray(levels)[g.arcs] @ B.T if B.ndim == 2
                      else np.asarray(levels)[g.arcs, None] * B)
             f = g.states @ A.T + drive[:, None, :]
-            terms = np.linalg.norm(g.costates, axis=-1) * np.linalg.norm(f, axis=-1)
+            terms = np.sum(np.abs(g.costates * f), axis=-1)
             worst = max(worst, float(np.max(np.abs(1.0 + g.work)
                                             / np.maximum(1.0, np.maximum(terms, np.abs(g.work))))))
         h_failed = worst > HAMILTONIAN_TOL
