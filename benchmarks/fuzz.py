@@ -297,6 +297,28 @@ def resimulate(A, B, x0, levels, edges):
     return x
 
 
+def resimulate_exactly(A, B, x0, levels, edges, digits: int = 50):
+    """``x(tf)`` by exact arcs in ``digits``-digit arithmetic (mpmath's ``expm``): the
+    arbiter when :func:`resimulate` reports a miss.  DOP853 at rtol 1e-11 loses digits where
+    the states grow: seed 3030 (unstable, growth 4.7e8, tiny units) was re-simulated 8.5e-6
+    off where the exact arcs are 2.7e-7 off."""
+    import mpmath
+
+    with mpmath.workdps(digits):
+        n = len(x0)
+        x = mpmath.matrix([mpmath.mpf(float(v)) for v in x0])
+        for u, a, b in zip(levels, edges[:-1], edges[1:], strict=True):
+            dt = mpmath.mpf(float(b)) - mpmath.mpf(float(a))
+            M = mpmath.zeros(n + 1, n + 1)
+            for i in range(n):
+                for j in range(n):
+                    M[i, j] = mpmath.mpf(float(A[i][j])) * dt
+                M[i, n] = mpmath.mpf(float(B[i])) * mpmath.mpf(float(u)) * dt
+            v = mpmath.expm(M) * mpmath.matrix([*x, 1])
+            x = mpmath.matrix([v[i] for i in range(n)])
+        return np.array([float(x[i]) for i in range(n)])
+
+
 def _zoh(A, B, h):
     n = len(B)
     M = np.zeros((n + 1, n + 1))
@@ -698,6 +720,10 @@ def _checks(p, sol, A, B, x0, xf, umin, umax, brute, bisect=True):
         xT = resimulate(A, B, x0, levels, edges)
         miss = float(np.linalg.norm(xT - xf))
         out["resim_rel"] = miss / S
+        if not miss <= RESIM_TOL * S + 1e-9 * size:
+            # the integrator's verdict is confirmed (or not) by exact arcs in 50 digits
+            miss = float(np.linalg.norm(resimulate_exactly(A, B, x0, levels, edges) - xf))
+            out["resim_exact_rel"] = miss / S
         if not miss <= RESIM_TOL * S + 1e-9 * size:
             out["kinds"].append("resim")
             out["problems"].append(f"re-simulation misses the target: ‖x(tf) - xf‖ = "

@@ -328,3 +328,27 @@ def test_the_separation_check_does_not_separate_what_it_cannot_resolve():
     xf = expm(A * 5.0) @ x0  # reached by u = 0 (up to this product's own rounding)
     gap = fuzz.separation_gap(A, B, x0, xf, -1.0, 1.0, 5.0, left)
     assert gap is None or gap <= fuzz.SEPARATED
+
+
+@pytest.mark.parametrize("seed", [3030, 1064])
+def test_the_rounding_allowed_for_the_end_state_covers_its_true_error(seed):
+    """Fuzz seed 3030 (unstable, growth 4.7e8, units of 1e-13): the computed x(tf) is
+    3.5e-20 from the exact (50-digit) arcs, 350 times its computed miss, and the time bound
+    allowed 1e-28 for rounding; DOP853 re-simulated it 8.5e-6 (relative) off and the
+    campaign counted a false certificate.  Seed 1064 has states of 4e7, where an allowance
+    too generous refuses an optimum the support function proves (the test above)."""
+    from bangbang.solver.certificate import _rounding_of_end
+
+    p = fuzz.generate(seed)
+    A, B = np.array(p["A"]), np.array(p["B"])
+    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
+                                          umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success, sol.message
+    edges = np.array([0.0, *sol.switch_times, sol.final_time])
+    context = problem.dynamics.pontryagin(problem.x0, np.asarray(sol.levels), edges)
+    error = np.abs(context.nodes[-1] - fuzz.resimulate_exactly(A, B, p["x0"], sol.levels,
+                                                               edges))
+    allowance = _rounding_of_end(problem, context)
+    assert np.all(error <= allowance), (error, allowance)
+    assert np.linalg.norm(allowance) < 1e2 * np.linalg.norm(error)  # an estimate, not a wall

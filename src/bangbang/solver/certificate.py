@@ -838,7 +838,7 @@ def _balanced(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
 
 #: Largest bound on how much sooner the target could be reached, relative to tf, that a
 #: certificate may leave (:func:`time_bound`): tf to five digits at the least.  Fuzz seed
-#: 1064 (nearly uncontrollable, states of 1e7, ‖λ‖ = 100) has 2e-6 from the rounding of its
+#: 1064 (nearly uncontrollable, states of 1e7, ‖λ‖ = 100) has 8e-6 from the rounding of its
 #: states alone; the review's near-abnormal cases have 1e-3 and more.
 TIME_TOL = 1e-5
 #: Above this (relative to tf) a passed certificate states its bound: tf is not exact to the
@@ -905,6 +905,41 @@ def _first_gain(costate, A, b, sign: float, w: float, delta: float, s: np.ndarra
     return float(s[-1])
 
 
+#: Rounding of one arc's map and of the product with it, per entry and relative to
+#: ``|E_k||v_k|``, before the exponential's condition number ``1 + ‖A‖Δt``: 4 unit roundoffs.
+_ARC_ROUNDING = 4.4e-16
+
+
+def _rounding_of_end(problem: Problem, context) -> np.ndarray:
+    """An estimate, state by state and from above, of the rounding in the computed
+    ``x(tf)``: what each arc rounds (:data:`_ARC_ROUNDING` times ``(1 + ‖A‖Δt_k)|E_k||v_k|``),
+    carried to ``tf`` by the absolute values of the exact product of the later maps.
+
+    Each state's last digits at the size of its own motion were the allowance before, and
+    states that grow along the way lose more: fuzz seed 3030 (unstable, growth 4.7e8, in
+    units of 1e-13) has ``x(tf)`` 3.5e-20 from its double-precision value by 50-digit arcs,
+    350 times its computed miss; this says 6.2e-20.  On seed 1064 (states of 4e7) it says
+    9.0e-8 against the 50-digit arcs' 8.0e-9 (a product of |E|'s said 1.9e-7)."""
+    nodes = np.asarray(context.nodes, dtype=float)
+    _, maps = problem.dynamics.propagate(problem.x0, context.levels, context.durations)
+    n = problem.n
+    # the sign of what an arc rounds is unknown, but not the cancellations in the product
+    # of the maps after it
+    error = np.zeros(n + 1)
+    later = np.eye(n + 1)
+    A = problem.dynamics.A
+    D = getattr(problem.dynamics, "balancing", None)
+    norm = float(np.abs(A if D is None else A * D[None, :] / D[:, None]).sum(axis=0).max())
+    for k in range(len(maps) - 1, -1, -1):
+        local = np.abs(maps[k]) @ np.append(np.abs(nodes[k]), 1.0)
+        # e^M's relative condition number is about ‖M‖ (Higham, Functions of Matrices, 10.2)
+        error += np.abs(later) @ (_ARC_ROUNDING * (1.0 + norm * context.durations[k]) * local)
+        later = later @ maps[k]
+    motion = np.maximum(np.max(np.abs(nodes - problem.x0), axis=0), np.abs(problem.xf
+                                                                           - problem.x0))
+    return np.maximum(error[:n], 1e-15 * motion)
+
+
 def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     """How much sooner than ``tf`` the *given* target could be reached, at most, when its
     start (or the target) is held at rest by a control ``u0`` strictly inside the bounds
@@ -936,10 +971,8 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     costate_start = first.costates[int(np.argmin(first.arcs)), 0]
     costate_end = last.costates[int(np.argmax(last.arcs)), -1]
     miss = np.asarray(context.nodes[-1], dtype=float) - problem.xf
-    # rounding: each state's last digits (about 4.5 eps), at the size of its own motion
-    motion = np.max(np.abs(np.asarray(context.nodes, dtype=float) - problem.x0), axis=0)
-    motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
-    delta = abs(float(costate_end @ miss)) + float(np.abs(costate_end) @ (1e-15 * motion))
+    delta = abs(float(costate_end @ miss)) + float(np.abs(costate_end) @ _rounding_of_end(
+        problem, context))
     s = final_time * _UNIT_GRID
     best = float("inf")
     for side, u0 in ends:
