@@ -627,11 +627,11 @@ def _check_each_state(problem: Problem, context, groups) -> str | None:
             f"{miss[worst]:.1e}, against a motion of {scale[worst]:.1e} of that state")
 
 
-def _motion_units(problem: Problem, context) -> np.ndarray:
-    """Each state's motion (from ``x0`` to the switch states and ``xf``), rounded to a power
-    of 2 and floored at 1e-8 of the largest: units in which no state is much larger than
-    another, whatever units the user's are."""
-    nodes = np.asarray(context.nodes, dtype=float)
+def _motion_units(problem: Problem, nodes) -> np.ndarray:
+    """Each state's motion (from ``x0`` to the switch states ``nodes`` and ``xf``), rounded
+    to a power of 2 and floored at 1e-8 of the largest: units in which no state is much
+    larger than another, whatever units the user's are."""
+    nodes = np.asarray(nodes, dtype=float)
     motion = np.max(np.abs(nodes - problem.x0), axis=0)
     if problem.target is None:
         motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
@@ -677,7 +677,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
     # lost below the large one's rounding, and H came out 0.17 where the optimum has 0.
     # (Not by the rows' own column sizes: a column of rounding, 2.5e-29 where the exact
     # entry is 0, was blown up to full weight.)
-    columns = _motion_units(problem, context)
+    columns = _motion_units(problem, context.nodes)
     rows = rows / columns
     scaled, _, rank, _ = np.linalg.lstsq(rows, rhs, rcond=None)
     residual = float(
@@ -783,18 +783,20 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
     max_abs_h = max(float(np.max(np.abs(1.0 + g.work))) for g in groups)
     work_scale = max(float(np.max(np.abs(g.work))) for g in groups)
     if problem.is_linear:
-        # each sample's rounding of λᵀf is relative to its own terms Σ|λ_i f_i|, not to the
-        # sum (large co-states of a strongly damped mode cancel in it), never to another
-        # sample's, and not to ‖λ(t)‖‖f(t)‖, which changes with the units of the states (in
-        # units 1e16 apart it let H = 0.83 pass, and a control 6e-5 s too slow was certified
-        # "global": an independent review's case)
+        # each sample's rounding of λᵀf is relative to ‖λ(t)‖‖f(t)‖ (λ's own error is
+        # relative to its norm), not to the sum (large co-states of a strongly damped mode
+        # cancel in it), and never to another sample's; the norms are taken in the units of
+        # each state's motion: in the user's, in units 1e16 apart, they let H = 0.83 pass, and
+        # a control 6e-5 s too slow was certified "global" (an independent review's case)
         A, B = problem.dynamics.A, problem.dynamics.B
+        units = _motion_units(problem, nodes)
         worst = 0.0
         for g in groups:
             drive = (np.asarray(levels)[g.arcs] @ B.T if B.ndim == 2
                      else np.asarray(levels)[g.arcs, None] * B)
             f = g.states @ A.T + drive[:, None, :]
-            terms = np.sum(np.abs(g.costates * f), axis=-1)
+            terms = (np.linalg.norm(g.costates * units, axis=-1)
+                     * np.linalg.norm(f / units, axis=-1))
             worst = max(worst, float(np.max(np.abs(1.0 + g.work)
                                             / np.maximum(1.0, np.maximum(terms, np.abs(g.work))))))
         h_failed = worst > HAMILTONIAN_TOL
