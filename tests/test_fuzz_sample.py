@@ -216,7 +216,9 @@ def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, sw
                                           umin=p["umin"])
     sol = bangbang.solve(problem)
     assert sol.success, sol.message
-    assert sol.init["method"] == "fewer-switches" and sol.certificate.scope == scope
+    # (152 is now found first by the LP's closest horizon, test below, with the same tf)
+    assert sol.init["method"] in {"fewer-switches", "lp-closest"}
+    assert sol.certificate.scope == scope
     assert len(sol.switch_times) == switches
     assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
     x = fuzz.resimulate(A, B, np.array(p["x0"]), sol.levels, sol.control.edges)
@@ -224,6 +226,25 @@ def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, sw
     if scope == "global":
         assert not fuzz.lp_check(A, B, np.array(p["x0"]), np.array(p["xf"]), p["umin"],
                                  p["umax"], sol.final_time, bisect=False)["lp_faster"]
+
+
+@pytest.mark.parametrize("seed", [3142, 3199])
+def test_a_target_reached_at_one_instant_is_found_at_the_lps_closest_horizon(seed):
+    """Fuzz seeds 3142 (n = 4) and 3199 (n = 7, huge units, one-signed bounds), targets on a
+    switching surface from moving or one-signed starts: reachable at one instant (the
+    constructing time), so no horizon of the LP's window scan reached them, the message said
+    "may be unreachable", and no other start converged.  The LP's control at the horizon that
+    came closest (ε = 8e-6 and 3e-4) has the structure, and Newton finishes it."""
+    p = fuzz.generate(seed)
+    A, B = np.array(p["A"]), np.array(p["B"])
+    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
+                                          umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success, sol.message
+    assert sol.init["method"] == "lp-closest"
+    assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
+    x = fuzz.resimulate(A, B, np.array(p["x0"]), sol.levels, sol.control.edges)
+    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
 
 
 def test_guesses_whose_arcs_overflow_are_ranked_last_not_an_svd_failure():

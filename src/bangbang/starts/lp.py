@@ -46,7 +46,15 @@ _SCAN_FACTOR, _SCAN_STEPS = 1.25, 31
 
 class NoReach(SolveError):
     """The LP start found no horizon that reaches the target: evidence (not a proof) that it
-    is unreachable, which :func:`bangbang.solve` puts first when no other start converges."""
+    is unreachable, which :func:`bangbang.solve` puts first when no other start converges.
+
+    ``closest`` is the bang-bang structure of the LP's control at the horizon that came
+    closest, when a scan for a window of reaching times found one (else None): a target
+    reached only at one instant (a one-signed control, a moving start) is reached by no
+    horizon the scan can hit, but the control there has its structure.
+    """
+
+    closest: BangBang | None = None
 
 
 class NoHorizon(NoReach):
@@ -59,21 +67,42 @@ class NoHorizon(NoReach):
         self.horizon = horizon
 
 
-def _window(distance, scanned: list, tries: int = 2) -> float | None:
+def _window(distance, scanned: list, tries: int = 2) -> tuple[float | None, tuple]:
     """A horizon that reaches, found by minimising ``ε(T)`` between the neighbours of the
-    scan's ``tries`` deepest interior local minima (None when none gets to zero)."""
+    scan's ``tries`` deepest interior local minima (None when none gets to zero), and the
+    closest ``(ε, T)`` it found."""
     from scipy.optimize import minimize_scalar
 
     gaps = np.array([gap for _, gap in scanned])
     minima = [k for k in range(1, len(gaps) - 1) if gaps[k] <= gaps[k - 1]
               and gaps[k] <= gaps[k + 1]]
+    closest: tuple = (np.inf, None)
     for k in sorted(minima, key=lambda k: gaps[k])[:tries]:
         lo, hi = scanned[k - 1][0], scanned[k + 1][0]
         best = minimize_scalar(distance, bounds=(lo, hi), method="bounded",
                                options={"xatol": 1e-6 * hi, "maxiter": 40})
+        closest = min(closest, (float(best.fun), float(best.x)), key=lambda c: c[0])
         if best.fun <= _LP_REACHED:
-            return float(best.x)
-    return None
+            return float(best.x), closest
+    return None, closest
+
+
+#: The scaled distance ``ε`` at the closest horizon up to which its control's structure is
+#: offered as a start (:attr:`NoReach.closest`).
+_CLOSE_ENOUGH = 1e-2
+
+
+def _primal_structure(problem: TimeOptimalProblem, horizon: float, control: np.ndarray,
+                      grid: np.ndarray) -> BangBang | None:
+    """The bang-bang structure of the LP's control on the cells ``horizon · grid`` (each cell
+    at the bound it is nearest; one input)."""
+    values = np.asarray(control, dtype=float).reshape(-1)
+    if values.size != len(grid) - 1 or not np.all(np.isfinite(values)):
+        return None
+    levels = np.where(np.abs(values - problem.umax) <= np.abs(values - problem.umin),
+                      float(problem.umax), float(problem.umin))
+    changes = np.flatnonzero(levels[1:] != levels[:-1]) + 1
+    return BangBang([levels[0], *levels[changes]], list(horizon * grid[changes]), horizon)
 
 
 def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = _LP_REL_GAP,
@@ -133,6 +162,7 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
         return duals[horizon][0]
 
     short = []  # horizons found too short, with their distances (for the secant)
+    closest = None  # the structure at the closest horizon of a window scan (NoReach.closest)
     lower, upper = floor, 2 * floor if rigid is not None else 1.0
     eigenvalues = np.linalg.eigvals(problem.dynamics.A)
     trusted = 1e-6 * max(1.0, problem.dynamics.fastest_rate)
@@ -161,9 +191,11 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
             # with a moving start the times that reach can be a window narrower than a scan
             # step (the fuzz: ±5 % around the constructing control's time, one-signed bounds):
             # minimise ε(T) between the neighbours of the scan's deepest local minima
-            reached = _window(distance, [*scanned, (upper, distance(upper))])
+            reached, (gap, near) = _window(distance, [*scanned, (upper, distance(upper))])
             if reached is not None and (not top_reaches or reached < upper):
                 upper = reached
+            elif reached is None and gap <= _CLOSE_ENOUGH:
+                closest = _primal_structure(problem, near, duals[near][2], grid)
         below = [(t, g) for t, g in scanned if t < upper]
         if below:
             lower = below[-1][0]
@@ -183,37 +215,41 @@ def lp_guess(problem: TimeOptimalProblem, *, cells: int = 256, rel_gap: float = 
     settled = np.inf
     if simple and held_at_rest(problem) and np.max(eigenvalues.real) < -trusted:
         settled = 40.0 / float(-np.max(eigenvalues.real))
-    while True:
-        try:
-            gap = distance(upper)
-        except OutOfTime:  # the clock, not the horizon: no verdict on the target
-            raise
-        except SolveError:  # e^{A T} overflows at this horizon
-            found = beyond(lower, " (beyond it e^(A T) overflows)") if short else None
-            if found is not None:
-                raise found from None
-            raise
-        if gap <= _LP_REACHED:
-            break
-        short.append((upper, gap))
-        lower, upper = upper, 2 * upper
-        if lower > settled:
-            # every mode is damped and has settled (e^{A T} < e^-40): from a start at rest
-            # the later reachable sets add nothing the LP could see
-            raise NoReach(
-                f"no horizon up to {lower:.3g} s reaches the target on the LP's grid, and "
-                "every mode of the system has settled by then: the target is probably "
-                "outside the reachable set")
-        if upper > 1e6 * max(1.0, floor):
-            upper = lower  # the last horizon tried, for the messages
-            found = beyond(upper, "")
-            if found is not None:
-                raise found
-            raise NoReach(
-                f"no horizon up to {upper:.3g} s reaches the target on the LP's grid: it is "
-                "unreachable, further than any time scale of the problem, or (from a start "
-                "that is not at rest) reachable only in a window of times too narrow for the "
-                "grid")
+    try:
+        while True:
+            try:
+                gap = distance(upper)
+            except OutOfTime:  # the clock, not the horizon: no verdict on the target
+                raise
+            except SolveError:  # e^{A T} overflows at this horizon
+                found = beyond(lower, " (beyond it e^(A T) overflows)") if short else None
+                if found is not None:
+                    raise found from None
+                raise
+            if gap <= _LP_REACHED:
+                break
+            short.append((upper, gap))
+            lower, upper = upper, 2 * upper
+            if lower > settled:
+                # every mode is damped and has settled (e^{A T} < e^-40): from a start at rest
+                # the later reachable sets add nothing the LP could see
+                raise NoReach(
+                    f"no horizon up to {lower:.3g} s reaches the target on the LP's grid, and "
+                    "every mode of the system has settled by then: the target is probably "
+                    "outside the reachable set")
+            if upper > 1e6 * max(1.0, floor):
+                upper = lower  # the last horizon tried, for the messages
+                found = beyond(upper, "")
+                if found is not None:
+                    raise found
+                raise NoReach(
+                    f"no horizon up to {upper:.3g} s reaches the target on the LP's grid: it is "
+                    "unreachable, further than any time scale of the problem, or (from a start "
+                    "that is not at rest) reachable only in a window of times too narrow for the "
+                    "grid")
+    except NoReach as exc:
+        exc.closest = closest
+        raise
     refinements = 0
     rate = problem.dynamics.fastest_rate or 1.0
     period = 2 * np.pi / rate

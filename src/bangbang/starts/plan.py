@@ -88,6 +88,18 @@ class DefaultStarts:
                 raise NoCandidate  # said once, by the "lp" start itself
             return lp_cache[0]
 
+        def from_window():
+            # the structure at the closest horizon of the LP's window scan, when no horizon
+            # reached: fuzz seed 2845 (a double integrator with one-signed bounds) reaches
+            # its target at one instant only, 12.525 s, with one arc
+            try:
+                from_lp()
+            except NoCandidate:
+                closest = getattr(lp_cache[0], "closest", None)
+                if closest is not None:
+                    return closest, {"closest_horizon": closest.final_time}
+            raise NoCandidate
+
         lp = [Start("lp", from_lp)]
         if not simple:
             # a coarse LP first: four LP solves on 32 cells give the structure of most
@@ -99,6 +111,7 @@ class DefaultStarts:
             return lp if init == "lp" else [quick, coarse, *lp]
         # near-degenerate structures: the LP may merge a pair of very short arcs; split each
         # of its switches into a pulse pair (nearest mid-maneuver first)
+        lp += [Start("lp-closest", from_window)]
         lp += [Start(f"lp-split-{k}", partial(_split_variant, problem, from_lp, k),
                      QUICK_ITERATIONS) for k in range(_SPLIT_VARIANTS)]
         if init == "heuristic":
