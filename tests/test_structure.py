@@ -416,3 +416,73 @@ def test_badly_scaled_states_near_an_abnormal_point_are_refused(units):
     scaled = _near_abnormal_in_units(units)
     assert not unit.passed and not scaled.passed
     assert scaled.reasons[0].split(":")[0] == unit.reasons[0].split(":")[0], scaled.reasons
+
+
+def test_a_start_moving_along_an_integrator_mode_is_not_held():
+    """A review: A = T N T⁻¹ (N the double integrator, T = [[1, 0], [0.25, 1]]) from
+    x0 = (2³¹, 2²⁹ + 1), which moves at speed 1: A x0 + b u0 has a row of 1 against
+    |A||x0| = 1e9, passed as held by 9e-10, and a 3-times-too-slow extremal (tf = 2.5, the
+    optimum 0.78388 = −2 + √7.75 in y = T⁻¹x) was certified global."""
+    from bangbang.solver.certificate import certify
+
+    problem = bangbang.TimeOptimalProblem([[-0.25, 1.0], [-0.0625, 0.25]], [0.0, 1.0],
+                                          [2147483648.0, 536870913.0],
+                                          [2147483648.9375, 536870913.234375])
+    assert certify(problem, [-1.0, 1.0], [1.25], 2.5).scope == "local"
+
+
+def _near_abnormal_target():
+    """The single-input near-abnormal point of the tests above (a switch 1e-6 s before the
+    oscillator's half period), whose optimum is 2.8213437 s."""
+    return np.array([0.49163349025085556, -1.5916425477016358])
+
+
+@pytest.mark.parametrize("inputs", ["parallel", "crossed"])
+def test_two_inputs_next_to_an_abnormal_point_are_bounded_in_time(inputs):
+    """A review: with two inputs the time bound was NaN, nothing refused, and controls that
+    reach their targets 9.6e-5 s (parallel inputs, u1 = u2 = the one-input optimum reaches it
+    sooner) and 6e-5 s (a support-function check, 30 digits) sooner were certified global."""
+    from bangbang.solver.certificate import certify
+
+    A = [[0, 1], [-2, 0.0]]
+    if inputs == "parallel":
+        problem = bangbang.TimeOptimalProblem(A, [[0, 0], [1, 1.0]], [0, 0],
+                                              2 * _near_abnormal_target(), umax=[1, 1],
+                                              umin=[-1, -1])
+        verdict = certify(problem, [[1, 1], [-1, -1.0]], [2.221439247637714],
+                          2.821439247637714)
+    else:
+        problem = bangbang.TimeOptimalProblem(A, [[0, 1e-5], [1, 0]], [0, 0],
+                                              [0.49164755822974987, -1.5916616793415768],
+                                              umax=[1, 1], umin=[-1, -1])
+        verdict = certify(problem, [[1, -1], [1, 1], [-1, 1.0]],
+                          [1.1107196238188575, 2.2214403583584486], 2.8214403583584486)
+    assert not verdict.passed
+    assert "could be worth more than" in verdict.reasons[0]
+
+
+def test_a_target_line_next_to_an_abnormal_point_is_bounded_in_time():
+    """A review: the line C x = d through the near-abnormal point is reached at 2.8213437,
+    and a control reaching it at 2.8214392 was certified global (no bound for target sets)."""
+    from bangbang.solver.certificate import certify
+
+    problem = bangbang.TimeOptimalProblem(
+        [[0, 1], [-2, 0.0]], [0, 1.0], [0, 0],
+        target=([[-0.779902552459685, 0.6259009575538838]], [-1.379636808611263]))
+    verdict = certify(problem, [1.0, -1.0], [2.221439247637714], 2.821439247637714)
+    assert not verdict.passed and "could be worth more than" in verdict.reasons[0]
+
+
+def test_an_arc_longer_than_the_sign_check_resolves_is_refused():
+    """A review: one arc of 16 384 periods (and a bit) of x'' + x = u sampled at its cap of
+    2^14 points, one period apart, so φ looked constant; certified global at tf = 102 945 s,
+    where the same arc reaches the target at t = 1.03."""
+    from bangbang.solver.certificate import certify
+
+    tf = 2 * np.pi * 16384 * (1 + 1e-5)
+    phase = tf % (2 * np.pi)
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0.0]], [0, 1.0], [0, 0],
+                                          [1 - np.cos(phase), np.sin(phase)])
+    verdict = certify(problem, [1.0], [], tf)
+    assert not verdict.passed and "periods of the fastest mode" in verdict.reasons[0]
+    assert certify(problem, [1.0], [], phase).passed

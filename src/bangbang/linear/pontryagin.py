@@ -6,7 +6,8 @@ import numpy as np
 
 from ..core.contracts import SampleGroup
 
-__all__ = ["BackwardLinearPontryagin", "LinearPontryagin", "sample_powers"]
+__all__ = ["MAX_SAMPLES_PER_ARC", "SAMPLES_PER_PERIOD", "BackwardLinearPontryagin",
+           "LinearPontryagin", "sample_powers", "undersampled_arcs"]
 
 
 def sample_powers(step_matrices: np.ndarray, start_vectors: np.ndarray, count: int) -> np.ndarray:
@@ -211,8 +212,22 @@ class BackwardLinearPontryagin(LinearPontryagin):
         return self.dyn.transitions(self.edges[-1] - t).transpose(0, 2, 1) @ costate0
 
 
+#: The most samples the sign checks take per arc.
+MAX_SAMPLES_PER_ARC = 2**14
+#: Samples per period of the fastest mode that the sign checks need.
+SAMPLES_PER_PERIOD = 16
+
+
 def _samples_per_arc(rate: float, durations: np.ndarray) -> np.ndarray:
     """Grid size of each arc: 16 points per period of the fastest mode, 64 … 2^14, powers of 2."""
-    needed = 16 * np.asarray(durations) * rate / (2 * np.pi)
+    needed = SAMPLES_PER_PERIOD * np.asarray(durations) * rate / (2 * np.pi)
     exponent = np.ceil(np.log2(np.maximum(needed, 1.0)))
     return (2 ** np.clip(exponent, 6, 14)).astype(int)
+
+
+def undersampled_arcs(rate: float, durations: np.ndarray) -> np.ndarray:
+    """The arcs longer than :data:`MAX_SAMPLES_PER_ARC` samples cover at
+    :data:`SAMPLES_PER_PERIOD` per period of the fastest mode (``rate``, rad/s): on them the
+    samples of φ can alias (one period apart, φ = R sin(ω t) looks constant)."""
+    needed = SAMPLES_PER_PERIOD * np.asarray(durations, dtype=float) * rate / (2 * np.pi)
+    return np.flatnonzero(needed > MAX_SAMPLES_PER_ARC)

@@ -7,7 +7,9 @@ import numpy as np
 from .problem import TimeOptimalProblem
 
 __all__ = [
+    "HOLDING_TOL",
     "RESOLVABLE_GROWTH",
+    "equilibrium_residual_ok",
     "held_at_rest",
     "holding_controls",
     "separation_reason",
@@ -103,10 +105,27 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
     return bool(holding_controls(problem))
 
 
-#: Relative residual of ``A x + b u0 = 0``, each state against its own terms
-#: ``|A||x| + |b||u0|``, below which an end counts as held (:func:`holding_controls`).  The
-#: certificate's time bound allows for what such a residual is worth.
+#: Relative residual of ``A x + B u0 = 0``, each state against its own computed terms
+#: ``|(A x)_i| + |(B u0)_i|``, below which an end counts as held (:func:`equilibrium_residual_ok`).
 HOLDING_TOL = 1e-9
+
+
+def equilibrium_residual_ok(A: np.ndarray, B: np.ndarray, x: np.ndarray,
+                            u0: np.ndarray | float) -> bool:
+    """Whether ``A x + B u0 = 0`` holds state by state: within :data:`HOLDING_TOL` of the
+    terms' computed sizes, or within the rounding of computing them (``4(n+1)·eps·|A||x|``).
+
+    Neither test moves with the units of the states.  Against ``|A||x|`` alone a state
+    moving at speed 1 along an integrator mode at ``x ~ 2³¹`` passed as held (9e-10 of
+    ``|A||x| = 1e9``) and its extremal, 3 times too slow, was certified global (a review);
+    by ``‖·‖₂`` a target 3e-9 off rest in states 1e10 apart passed (another review)."""
+    A = np.asarray(A, dtype=float)
+    drift = A @ x
+    push = np.asarray(B, dtype=float).reshape(len(x), -1) @ np.atleast_1d(u0)
+    residual = np.abs(drift + push)
+    rounding = 4 * (len(x) + 1) * np.finfo(float).eps * (np.abs(A) @ np.abs(x) + np.abs(push))
+    return bool(np.all((residual <= HOLDING_TOL * (np.abs(drift) + np.abs(push)))
+                       | (residual <= rounding)))
 
 
 def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
@@ -119,12 +138,7 @@ def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
     for side, x in ends:
         drift = A @ x
         u0 = -float(drift @ b) / float(b @ b)
-        # state by state against its own terms, which no change of the states' units alters
-        # (in units 1e10 apart a target 3e-9 off rest passed as held by ‖·‖₂, and the time
-        # bound from it said 1e-6 s where 6e-5 s was due: an independent review)
-        residual = np.abs(drift + b * u0)
-        terms = np.abs(A) @ np.abs(x) + np.abs(b) * abs(u0)
-        if np.all(residual <= HOLDING_TOL * terms) or not np.any(drift):
+        if equilibrium_residual_ok(A, b, x, u0) or not np.any(drift):
             if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
                 held.append((side, u0))
     return held

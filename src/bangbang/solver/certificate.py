@@ -23,8 +23,9 @@ from ..core.control import BangBang
 from ..core.display import Rows, html_table, markdown_table
 from ..core.errors import SolveError
 from ..core.threads import owns_blas_threads
+from ..linear.pontryagin import MAX_SAMPLES_PER_ARC, SAMPLES_PER_PERIOD, undersampled_arcs
 from ..linear.problem import TimeOptimalProblem
-from ..linear.reach import held_at_rest, holding_controls
+from ..linear.reach import equilibrium_residual_ok, held_at_rest, holding_controls
 from .shooting import end_conditions, maneuver_size
 
 __all__ = ["Certificate", "certify", "intermediate_designs", "resolved_arc"]
@@ -275,8 +276,9 @@ def certify(problem: Problem, levels, switch_times, final_time: float, *,
 
 
 def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.ndarray,
-                final_time: float, tol: float) -> Certificate:
-    """:func:`certify` in one view of the co-states (``context``)."""
+                final_time: float, tol: float, abnormal_only: bool = False) -> Certificate:
+    """:func:`certify` in one view of the co-states (``context``); ``abnormal_only`` skips
+    the normal multiplier (see the time bound below)."""
     edges = np.concatenate([[0.0], switch_times, [final_time]])
     reasons: list[str] = []
     boundary_residual = _check_boundary(problem, context, levels, reasons)
@@ -287,8 +289,18 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
         reasons.append(f"arc {k + 1} lasts {durations[k]:.1e} s, below the time resolution "
                        f"sqrt(tol)·tf = {resolved_arc(tol) * final_time:.1e} s: its switches "
                        "are an artefact; remove them")
+    if problem.is_linear:
+        rate = problem.dynamics.fastest_rate
+        for k in undersampled_arcs(rate, durations):
+            # a review: one arc of 102 945 s on x'' + x = u, samples one period apart,
+            # certified global where the same arc reaches the target at t = 1.03
+            reasons.append(
+                f"arc {k + 1} spans {durations[k] * rate / (2 * np.pi):.3g} periods of the "
+                f"fastest mode, more than the sign check resolves ({MAX_SAMPLES_PER_ARC} "
+                f"samples, {SAMPLES_PER_PERIOD} per period): φ's sign cannot be made sure "
+                "between them")
     costates = _solve_costates(problem, context, levels, len(switch_times), final_time,
-                               reasons)
+                               reasons, abnormal_only)
     costate0 = costates.costate0
     groups = context.sample(costate0)
     if reached and (state_reason := _check_each_state(problem, context, groups)):
@@ -319,7 +331,20 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                                    reasons)
     sooner = float("nan")
     if not reasons:
-        sooner = time_bound(problem, context, groups, final_time)
+        sooner = time_bound(problem, context, groups, final_time, costates.multipliers)
+        if np.isnan(sooner) and nested:
+            reasons.append("the worth of the target's miss in time cannot be bounded here, so "
+                           "global optimality is not proven")
+        if sooner > TIME_TOL * final_time and not costates.abnormal and not abnormal_only:
+            # a target on the boundary of the reachable set (a switching-surface target held
+            # at rest) has a normal multiplier only as large as rounding lets it be, whose
+            # bound proves nothing, and an abnormal one that bounds tf to sqrt(rounding):
+            # either is a multiplier of the control, so the better bound stands (fuzz seeds
+            # 2945 and 3089, at their constructing times to 1e-9)
+            second = _certify_in(problem, context, levels, switch_times, final_time, tol,
+                                 abnormal_only=True)
+            if second.passed:
+                return second
         if sooner > TIME_TOL * final_time:
             what = ("the multiplier is abnormal (λ0 = 0), where the reachable set's boundary "
                     "moves out only at second order" if costates.abnormal else
@@ -543,26 +568,30 @@ def _reachable_sets_nested(problem: Problem) -> bool:
     return held_at_rest(cast(TimeOptimalProblem, problem))
 
 
-#: Per problem (immutable, hashed by identity): whether it has an interior equilibrium.
-_INTERIOR: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _interior_equilibrium(problem: Problem) -> bool:
     """Several inputs: is ``A x + B u0 = 0`` solved by a ``u0`` strictly inside the box, at
-    ``x0`` (or at ``xf`` for a target point)?  A small LP maximises the distance to the
-    bounds; its answer is kept per problem (every certificate of a solve asks)."""
-    if problem not in _INTERIOR:
-        _INTERIOR[problem] = _solve_interior_equilibrium(problem)
-    return _INTERIOR[problem]
+    ``x0`` (or at ``xf`` for a target point)?  (:func:`_interior_controls`.)"""
+    return bool(_interior_controls(problem))
 
 
-def _solve_interior_equilibrium(problem: Problem) -> bool:
+#: Per problem: the held ends and their controls, for several inputs (:func:`_bound_ends`).
+_CONTROLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _interior_controls(problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """Several inputs: ``("start", u0)`` when ``A x0 + B u0 = 0`` for a ``u0`` strictly inside
+    the box (the LP's, furthest from the bounds), and ``("end", u0)`` likewise for a target
+    point; cached per problem."""
+    if problem in _CONTROLS:
+        return _CONTROLS[problem]
     from scipy.optimize import linprog
 
     A, B = problem.dynamics.A, problem.dynamics.B
     width = np.asarray(problem.umax) - np.asarray(problem.umin)
     m = B.shape[1]
-    for x in (problem.x0, problem.xf) if problem.target is None else (problem.x0,):
+    held = []
+    ends = [("start", problem.x0)] + ([("end", problem.xf)] if problem.target is None else [])
+    for side, x in ends:
         drift = A @ x
         scale = max(float(np.max(np.abs(B))) * float(np.max(width)), 1e-300)
         # unknowns (u0, s): maximise s with umin + s·w <= u0 <= umax - s·w, B u0 = -A x
@@ -576,12 +605,24 @@ def _solve_interior_equilibrium(problem: Problem) -> bool:
                          b_eq=-drift / scale, bounds=[(None, None)] * m + [(None, 0.5)],
                          method="highs")
         if result.status == 0 and result.x[-1] > 1e-9:
-            u0 = result.x[:-1]
-            if np.linalg.norm(drift + B @ u0) <= 1e-9 * max(float(np.linalg.norm(drift)),
-                                                             float(np.linalg.norm(B @ u0)),
-                                                             1e-300) or not np.any(drift):
-                return True
-    return False
+            if equilibrium_residual_ok(A, B, x, result.x[:-1]) or not np.any(drift):
+                held.append((side, np.asarray(result.x[:-1], dtype=float)))
+    _CONTROLS[problem] = held
+    return held
+
+
+def _bound_ends(problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """The held ends and their controls (one value per input) from which :func:`time_bound`
+    bounds how much sooner the target could be reached: linear problems, any number of
+    inputs; with a target set, the start only."""
+    if not problem.is_linear:
+        return []
+    if problem.inputs == 1:
+        if problem.target is None:
+            return [(side, np.array([u0])) for side, u0 in _held_ends(problem)]
+        return [(side, np.array([u0])) for side, u0 in
+                holding_controls(cast(TimeOptimalProblem, problem))]
+    return _interior_controls(problem)
 
 
 def _check_boundary(problem: Problem, context, levels, reasons: list[str]) -> float:
@@ -651,7 +692,7 @@ class _Costates(NamedTuple):
 
 
 def _solve_costates(problem: Problem, context, levels, switches: int, final_time: float,
-                    reasons: list[str]) -> _Costates:
+                    reasons: list[str], abnormal_only: bool = False) -> _Costates:
     """``λ(0)`` from the co-state BVP: ``λ(t) = Ψ(t) λ(0)`` is linear in ``λ(0)``, with rows
     ``φ(t_i) = 0`` and ``H(tf) = 0``; a family of solutions when the structure is degenerate.
 
@@ -688,7 +729,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
     note = ""
     null = (_null_space_of(rows) / columns[:, None] if rank < problem.n
             else np.zeros((problem.n, 0)))
-    normal = residual <= COSTATE_RESIDUAL_TOL
+    normal = residual <= COSTATE_RESIDUAL_TOL and not abnormal_only
     if null.shape[1] and normal:
         # fewer independent conditions than states (a degenerate structure): λ(0) ranges over
         # λp + Z c, and the proof needs just one member of that family to satisfy the signs
@@ -937,15 +978,18 @@ def _rounding_of_end(problem: Problem, context) -> np.ndarray:
         # e^M's relative condition number is about ‖M‖ (Higham, Functions of Matrices, 10.2)
         error += np.abs(later) @ (_ARC_ROUNDING * (1.0 + norm * context.durations[k]) * local)
         later = later @ maps[k]
-    motion = np.maximum(np.max(np.abs(nodes - problem.x0), axis=0), np.abs(problem.xf
-                                                                           - problem.x0))
+    motion = np.max(np.abs(nodes - problem.x0), axis=0)
+    if problem.target is None:  # (a target set's xf has NaN for its free entries)
+        motion = np.maximum(motion, np.abs(problem.xf - problem.x0))
     return np.maximum(error[:n], 1e-15 * motion)
 
 
-def time_bound(problem: Problem, context, groups, final_time: float) -> float:
+def time_bound(problem: Problem, context, groups, final_time: float,
+               multipliers: np.ndarray | None = None) -> float:
     """How much sooner than ``tf`` the *given* target could be reached, at most, when its
     start (or the target) is held at rest by a control ``u0`` strictly inside the bounds
-    (NaN when neither is, or for nonlinear problems, several inputs or target sets).
+    (NaN when neither is, and for nonlinear problems).  ``multipliers`` are the ν of
+    ``λ(tf) = Cᵀν`` for a target set ``C x = d``.
 
     From a held start, with ``y = x − x0`` and ``v = u − u0``, the support function of the
     set reachable at ``T`` along ``c = −λ(tf)`` is ``h(T) = ∫₀ᵀ σ(cᵀe^{Aτ}b) dτ`` with
@@ -960,30 +1004,40 @@ def time_bound(problem: Problem, context, groups, final_time: float) -> float:
     independent review: ``‖λ(tf)‖ = 3.8e5`` made a miss of 8e-9 worth 1e-4 s, 34× the time
     resolution, and the certificate said "global").  An abnormal multiplier (``λ0 = 0``) has
     ``φ(0) = 0`` and ``Δ ~ sqrt(δ)``.
+
+    Several inputs: ``σ(z) = Σ_j σ_j(z_j) >= w_j|z_j|`` for each input ``j`` alone, so the best
+    of the inputs' bounds holds.  A target set: ``λ(tf)ᵀy = νᵀd`` on all of it, so the worth
+    of the miss is ``δ = |νᵀ(C x(tf) − d)|``.  (Without these a near-abnormal control of two
+    inputs, and one to a target line, were certified global 9.6e-5 s too slow: a review.)
     """
-    ends = _held_ends(problem)
-    if not ends:
+    ends = _bound_ends(problem)
+    if not ends or (problem.target is not None and multipliers is None):
         return float("nan")
     # φ in balanced coordinates (D⁻¹AD, D⁻¹b, Dλ: the same φ): in states 1e15 apart e^{As}'s
     # small entries are lost to rounding, and the bound came out 20× too small (a review)
     A, scaling = _balanced(problem)
-    b = np.asarray(problem.dynamics.B).reshape(-1) / scaling
+    inputs = np.asarray(problem.dynamics.B, dtype=float).reshape(problem.n, -1) / scaling[:, None]
     first = min(groups, key=lambda g: int(np.min(g.arcs)))
     last = max(groups, key=lambda g: int(np.max(g.arcs)))
     costate_start = first.costates[int(np.argmin(first.arcs)), 0]
     costate_end = last.costates[int(np.argmax(last.arcs)), -1]
-    miss = np.asarray(context.nodes[-1], dtype=float) - problem.xf
-    delta = abs(float(costate_end @ miss)) + float(np.abs(costate_end) @ _rounding_of_end(
-        problem, context))
+    end = np.asarray(context.nodes[-1], dtype=float)
+    worth = (float(costate_end @ (end - problem.xf)) if problem.target is None
+             else float(np.asarray(multipliers) @ problem.target.residual(end)))
+    delta = abs(worth) + float(np.abs(costate_end) @ _rounding_of_end(problem, context))
     s = final_time * _UNIT_GRID
     best = float("inf")
+    umax, umin = np.atleast_1d(problem.umax), np.atleast_1d(problem.umin)
     for side, u0 in ends:
-        w = min(float(problem.umax) - u0, u0 - float(problem.umin))
-        # φ(t) near t = 0 is λ(0)ᵀe^{−At}b; near tf it is λ(tf)ᵀe^{A s}b with s = tf − t
-        reach = (_first_gain(costate_start * scaling, A, b, -1.0, w, delta, s)
-                 if side == "start" else
-                 _first_gain(costate_end * scaling, A, b, 1.0, w, delta, s))
-        best = min(best, reach)
+        for j, b in enumerate(inputs.T):
+            w = min(float(umax[j] - u0[j]), float(u0[j] - umin[j]))
+            if not w > 0:
+                continue
+            # φ(t) near t = 0 is λ(0)ᵀe^{−At}b; near tf it is λ(tf)ᵀe^{A s}b, s = tf − t
+            reach = (_first_gain(costate_start * scaling, A, b, -1.0, w, delta, s)
+                     if side == "start" else
+                     _first_gain(costate_end * scaling, A, b, 1.0, w, delta, s))
+            best = min(best, reach)
     return best
 
 
