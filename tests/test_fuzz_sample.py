@@ -373,3 +373,22 @@ def test_the_rounding_allowed_for_the_end_state_covers_its_true_error(seed):
     allowance = _rounding_of_end(problem, context)
     assert np.all(error <= allowance), (error, allowance)
     assert np.linalg.norm(allowance) < 1e2 * np.linalg.norm(error)  # an estimate, not a wall
+
+
+@pytest.mark.parametrize("seed", [2774, 2929])
+def test_an_abnormal_extremal_from_a_start_not_held_is_certified_locally(seed):
+    """Fuzz seeds 2774 (n = 3, both bounds negative) and 2929 (n = 3, both positive), from
+    rest to switching-surface targets: the only multipliers with the right signs are
+    abnormal, and they were refused ("bounded only … held at rest"), though each control is
+    the constructing one.  Like a normal multiplier from a start that is not held, the
+    abnormal one proves the necessary conditions (scope local), and says the worth of the
+    miss is not bounded."""
+    p = fuzz.generate(seed)
+    A, B = np.array(p["A"]), np.array(p["B"])
+    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
+                                          umin=p["umin"])
+    sol = bangbang.solve(problem)
+    assert sol.success, sol.message
+    assert sol.certificate.scope == "local" and sol.certificate.abnormal
+    assert "is not bounded" in sol.certificate.statement
+    assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)

@@ -354,6 +354,11 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
                 f"{what}: the miss of the target could be worth more than {TIME_TOL:.0e}·tf "
                 f"(= {TIME_TOL * final_time:.1e} s) of tf = {final_time:.6g} s; tighten the "
                 "end conditions (a smaller `tol`) or give the target more exactly")
+        elif costates.abnormal and np.isnan(sooner):
+            costates = costates._replace(note=costates.note + (
+                "; no end is held at rest, so how much sooner xf itself could be reached than "
+                "the end x(tf) the control reaches is not bounded (near an abnormal multiplier "
+                "a miss within the tolerance can be worth far more time than a normal one's)"))
         elif costates.abnormal:
             costates = costates._replace(note=costates.note + (
                 f" (so tf is exact only to {sooner:.1e} s: the boundary moves out at second "
@@ -739,7 +744,7 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "has fewer switches than generic), and a member satisfying the conditions "
                     "was selected by a linear program")
     abnormal = False
-    if not normal and null.shape[1] and _held_ends(problem):
+    if not normal and null.shape[1] and _abnormal_allowed(problem):
         # no normal multiplier: an abnormal one (λ0 = 0) is a member of Z alone.  The
         # oscillator x'' + 2x = u from rest to its one-arc turning point (1, 0): φ ∝
         # sin(ω(tf − t)) vanishes at 0 and tf, and λ(tf) ⟂ f(tf), so no λ has H = 1 + λᵀf = 0
@@ -754,15 +759,14 @@ def _solve_costates(problem: Problem, context, levels, switches: int, final_time
                     "reachable set's boundary stops moving outward, e.g. the turning point of "
                     "an oscillation driven by one arc")
     if not normal and not abnormal:
-        if (null.shape[1] and problem.inputs == 1 and not _held_ends(problem)
+        if (null.shape[1] and problem.inputs == 1 and not _abnormal_allowed(problem)
                 and _best_multiplier(context, np.zeros(problem.n), null, levels, problem)[1]):
             # say what was found, though it proves nothing here (fuzz-free example: the
             # spring x'' = −1.5x − x³ + u from rest to its one-arc turning point x = 1)
             reasons.append(
                 "the only multipliers with the right signs are abnormal (λ0 = 0: H = λᵀf), "
-                "and what a miss of the target is worth in time can be bounded only for a "
-                "linear system whose start or target is held at rest (docs/certificate.md), so "
-                "nothing is proven; this may still be the optimum")
+                "which are certified only for linear systems of one input and a target point "
+                "(docs/certificate.md), so nothing is proven; this may still be the optimum")
         elif residual > COSTATE_RESIDUAL_TOL:
             reasons.append(
                 f"the co-state BVP has no solution (relative residual {residual:.1e}): no λ"
@@ -850,6 +854,16 @@ def _check_hamiltonian(problem: Problem, groups, reasons: list[str], nodes=None,
 
 #: Per problem (immutable, hashed by identity): its held ends (every certificate asks).
 _HELD: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _abnormal_allowed(problem: Problem) -> bool:
+    """Whether an abnormal multiplier (λ0 = 0) is looked for: linear, one input, a target
+    point (its H test, :func:`_check_abnormal_hamiltonian`, is written for these).  With an
+    end held at rest its time bound makes the verdict global; from a start that is not (fuzz
+    seeds 2774, 2879, 2923, …: one-signed bounds from rest, switching-surface targets, each
+    at its constructing time), the necessary conditions it proves are a local statement, as
+    a normal multiplier's are there."""
+    return problem.is_linear and problem.inputs == 1 and problem.target is None
 
 
 def _held_ends(problem: Problem) -> list[tuple[str, float]]:
