@@ -486,3 +486,17 @@ def test_an_arc_longer_than_the_sign_check_resolves_is_refused():
     verdict = certify(problem, [1.0], [], tf)
     assert not verdict.passed and "periods of the fastest mode" in verdict.reasons[0]
     assert certify(problem, [1.0], [], phase).passed
+
+
+def test_a_start_drifting_beyond_the_controls_remaining_authority_is_not_held():
+    """A second review: x'' + x-like rotation with b = (1, 1), bounds 1e7 ± 1, from a start
+    that drifts at 0.025 (A x0 + b u0 = (0.018, −0.018) with u0 = 1e7): against the terms
+    |b u0| = 1e7 that passed as held, and the extremal at tf = 0.06659 was certified global,
+    where u = umax then umin reaches xf at 0.0046940 (50-digit arcs; also the constant
+    u = 1e7 at 0.005).  The control's remaining authority there is 1."""
+    problem = bangbang.TimeOptimalProblem([[0, 1], [-1, 0]], [1, 1],
+                                          [10000000.018, -9999999.982],
+                                          [10000000.01808977, -9999999.98209023],
+                                          umax=10000001.0, umin=9999999.0)
+    sol = bangbang.solve(problem)
+    assert not sol.success or sol.certificate.scope == "local"

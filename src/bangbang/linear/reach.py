@@ -105,27 +105,33 @@ def held_at_rest(problem: TimeOptimalProblem) -> bool:
     return bool(holding_controls(problem))
 
 
-#: Relative residual of ``A x + B u0 = 0``, each state against its own computed terms
-#: ``|(A x)_i| + |(B u0)_i|``, below which an end counts as held (:func:`equilibrium_residual_ok`).
+#: Residual of ``A x + B u0 = 0`` in each state, relative to what the control can still do
+#: there (``Σ_j |B_ij| w_j``, ``w_j`` the distance of ``u0_j`` to its nearer bound), below
+#: which an end counts as held (:func:`equilibrium_residual_ok`).
 HOLDING_TOL = 1e-9
 
 
 def equilibrium_residual_ok(A: np.ndarray, B: np.ndarray, x: np.ndarray,
-                            u0: np.ndarray | float) -> bool:
+                            u0: np.ndarray | float, umin, umax) -> bool:
     """Whether ``A x + B u0 = 0`` holds state by state: within :data:`HOLDING_TOL` of the
-    terms' computed sizes, or within the rounding of computing them (``4(n+1)·eps·|A||x|``).
+    control's remaining authority in that state, or within the rounding of computing the
+    terms (``4(n+1)·eps·(|A||x| + |B u0|)``).
 
-    Neither test moves with the units of the states.  Against ``|A||x|`` alone a state
-    moving at speed 1 along an integrator mode at ``x ~ 2³¹`` passed as held (9e-10 of
-    ``|A||x| = 1e9``) and its extremal, 3 times too slow, was certified global (a review);
-    by ``‖·‖₂`` a target 3e-9 off rest in states 1e10 apart passed (another review)."""
+    Neither test moves with the units of the states, and neither lets a drift through that
+    the control cannot cancel.  Two reviews found starts that move passed as held, and their
+    slow extremals certified global: one at speed 1 along an integrator mode at ``x ~ 2³¹``
+    (against ``|A||x| = 1e9``), and one drifting at 0.025 where ``u0 = 1e7`` left the control
+    an authority of 1 (against ``|B u0| = 1e7``: the target was reached 14 times sooner)."""
     A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(len(x), -1)
+    u0 = np.atleast_1d(np.asarray(u0, dtype=float))
     drift = A @ x
-    push = np.asarray(B, dtype=float).reshape(len(x), -1) @ np.atleast_1d(u0)
+    push = B @ u0
     residual = np.abs(drift + push)
+    room = np.minimum(np.atleast_1d(umax) - u0, u0 - np.atleast_1d(umin))
+    authority = np.abs(B) @ np.maximum(room, 0.0)
     rounding = 4 * (len(x) + 1) * np.finfo(float).eps * (np.abs(A) @ np.abs(x) + np.abs(push))
-    return bool(np.all((residual <= HOLDING_TOL * (np.abs(drift) + np.abs(push)))
-                       | (residual <= rounding)))
+    return bool(np.all((residual <= HOLDING_TOL * authority) | (residual <= rounding)))
 
 
 def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
@@ -138,7 +144,7 @@ def holding_controls(problem: TimeOptimalProblem) -> list[tuple[str, float]]:
     for side, x in ends:
         drift = A @ x
         u0 = -float(drift @ b) / float(b @ b)
-        if equilibrium_residual_ok(A, b, x, u0) or not np.any(drift):
+        if equilibrium_residual_ok(A, b, x, u0, problem.umin, problem.umax) or not np.any(drift):
             if problem.umin + 1e-9 * width < u0 < problem.umax - 1e-9 * width:
                 held.append((side, u0))
     return held

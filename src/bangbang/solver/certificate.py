@@ -610,7 +610,8 @@ def _interior_controls(problem: Problem) -> list[tuple[str, np.ndarray]]:
                          b_eq=-drift / scale, bounds=[(None, None)] * m + [(None, 0.5)],
                          method="highs")
         if result.status == 0 and result.x[-1] > 1e-9:
-            if equilibrium_residual_ok(A, B, x, result.x[:-1]) or not np.any(drift):
+            if (equilibrium_residual_ok(A, B, x, result.x[:-1], problem.umin, problem.umax)
+                    or not np.any(drift)):
                 held.append((side, np.asarray(result.x[:-1], dtype=float)))
     _CONTROLS[problem] = held
     return held
