@@ -500,3 +500,17 @@ def test_a_start_drifting_beyond_the_controls_remaining_authority_is_not_held():
                                           umax=10000001.0, umin=9999999.0)
     sol = bangbang.solve(problem)
     assert not sol.success or sol.certificate.scope == "local"
+
+
+def test_a_control_that_waits_at_rest_first_is_refused_and_the_solve_drops_the_wait():
+    """A third review: the double integrator with 0 <= u <= 1 (the start held at rest by the
+    bound u = 0) waiting 1 s, then u = 1 to (0.5, 1): an abnormal multiplier fits it
+    (λ0 = 0 on the waiting arc), and it passed "local" at twice the optimal time 1."""
+    from bangbang.solver.certificate import certify
+
+    problem = bangbang.TimeOptimalProblem([[0, 1], [0, 0.0]], [0, 1.0], [0, 0.0], [0.5, 1.0],
+                                          umax=1.0, umin=0.0)
+    verdict = certify(problem, [0.0, 1.0], [1.0], 2.0)
+    assert not verdict.passed and "only holds the start at rest" in verdict.reasons[0]
+    sol = bangbang.solve(problem, guess=bangbang.BangBang([0.0, 1.0], [1.0], 2.0))
+    assert sol.success and sol.final_time == pytest.approx(1.0, rel=1e-12)

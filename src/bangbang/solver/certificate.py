@@ -289,6 +289,19 @@ def _certify_in(problem: Problem, context, levels: np.ndarray, switch_times: np.
         reasons.append(f"arc {k + 1} lasts {durations[k]:.1e} s, below the time resolution "
                        f"sqrt(tol)·tf = {resolved_arc(tol) * final_time:.1e} s: its switches "
                        "are an artefact; remove them")
+    if problem.is_linear and len(levels) > 1:
+        # an end arc that only holds the start (or the target) at rest is waiting: the same
+        # control without it gets there sooner.  A review: the double integrator with
+        # 0 <= u <= 1 waiting 1 s at rest, then u = 1 to (0.5, 1), passed "local" with an
+        # abnormal multiplier at twice the optimal time
+        A, B = problem.dynamics.A, problem.dynamics.B
+        ends = [(0, problem.x0, "start")]
+        if problem.target is None:
+            ends.append((len(levels) - 1, problem.xf, "target"))
+        for arc, x, what in ends:
+            if equilibrium_residual_ok(A, B, x, levels[arc], levels[arc], levels[arc]):
+                reasons.append(f"arc {arc + 1} only holds the {what} at rest (its control keeps "
+                               f"it fixed): the control without that arc gets there sooner")
     if problem.is_linear:
         rate = problem.dynamics.fastest_rate
         for k in undersampled_arcs(rate, durations):
