@@ -202,6 +202,20 @@ def test_the_same_problem_in_other_units_has_the_same_answer():
     assert not disagree, disagree
 
 
+def _seeded(seed):
+    """The fuzz problem of ``seed``: its dict and its TimeOptimalProblem."""
+    p = fuzz.generate(seed)
+    return p, bangbang.TimeOptimalProblem(np.array(p["A"]), np.array(p["B"]), p["x0"],
+                                          p["xf"], umax=p["umax"], umin=p["umin"])
+
+
+def _assert_lands_on_target(p, sol):
+    """A re-simulation by solve_ivp lands on the target."""
+    x = fuzz.resimulate(np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]), sol.levels,
+                        sol.control.edges)
+    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
+
+
 @pytest.mark.parametrize("seed, switches, scope", [(152, 0, "local"), (215, 1, "global")])
 def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, switches, scope):
     """Fuzz seeds 152 (n = 2, overdamped, x0 moving) and 215 (n = 8, rest to rest): targets
@@ -210,10 +224,7 @@ def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, sw
     guess of n − 1 switches failed.  The fewer-switch starts find them: the generator's own
     constructing time, a re-simulation by solve_ivp that lands on the target, and (rest to
     rest) no grid control that gets there 0.5 % sooner."""
-    p = fuzz.generate(seed)
-    A, B = np.array(p["A"]), np.array(p["B"])
-    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
-                                          umin=p["umin"])
+    p, problem = _seeded(seed)
     sol = bangbang.solve(problem)
     assert sol.success, sol.message
     # (152 is now found first by the LP's closest horizon, test below, with the same tf)
@@ -221,11 +232,11 @@ def test_a_target_on_a_switching_surface_is_reached_with_fewer_switches(seed, sw
     assert sol.certificate.scope == scope
     assert len(sol.switch_times) == switches
     assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
-    x = fuzz.resimulate(A, B, np.array(p["x0"]), sol.levels, sol.control.edges)
-    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
+    _assert_lands_on_target(p, sol)
     if scope == "global":
-        assert not fuzz.lp_check(A, B, np.array(p["x0"]), np.array(p["xf"]), p["umin"],
-                                 p["umax"], sol.final_time, bisect=False)["lp_faster"]
+        assert not fuzz.lp_check(np.array(p["A"]), np.array(p["B"]), np.array(p["x0"]),
+                                 np.array(p["xf"]), p["umin"], p["umax"], sol.final_time,
+                                 bisect=False)["lp_faster"]
 
 
 @pytest.mark.parametrize("seed", [3142, 3199])
@@ -235,16 +246,12 @@ def test_a_target_reached_at_one_instant_is_found_at_the_lps_closest_horizon(see
     constructing time), so no horizon of the LP's window scan reached them, the message said
     "may be unreachable", and no other start converged.  The LP's control at the horizon that
     came closest (ε = 8e-6 and 3e-4) has the structure, and Newton finishes it."""
-    p = fuzz.generate(seed)
-    A, B = np.array(p["A"]), np.array(p["B"])
-    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
-                                          umin=p["umin"])
+    p, problem = _seeded(seed)
     sol = bangbang.solve(problem)
     assert sol.success, sol.message
     assert sol.init["method"] == "lp-closest"
     assert sol.final_time == pytest.approx(p["construct_time"], rel=1e-9)
-    x = fuzz.resimulate(A, B, np.array(p["x0"]), sol.levels, sol.control.edges)
-    assert np.linalg.norm(x - np.array(p["xf"])) < 1e-8 * np.linalg.norm(p["xf"])
+    _assert_lands_on_target(p, sol)
 
 
 def test_guesses_whose_arcs_overflow_are_ranked_last_not_an_svd_failure():
@@ -360,10 +367,8 @@ def test_the_rounding_allowed_for_the_end_state_covers_its_true_error(seed):
     too generous refuses an optimum the support function proves (the test above)."""
     from bangbang.solver.certificate import _rounding_of_end
 
-    p = fuzz.generate(seed)
+    p, problem = _seeded(seed)
     A, B = np.array(p["A"]), np.array(p["B"])
-    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
-                                          umin=p["umin"])
     sol = bangbang.solve(problem)
     assert sol.success, sol.message
     edges = np.array([0.0, *sol.switch_times, sol.final_time])
@@ -383,10 +388,7 @@ def test_an_abnormal_extremal_from_a_start_not_held_is_certified_locally(seed):
     the constructing one.  Like a normal multiplier from a start that is not held, the
     abnormal one proves the necessary conditions (scope local), and says the worth of the
     miss is not bounded."""
-    p = fuzz.generate(seed)
-    A, B = np.array(p["A"]), np.array(p["B"])
-    problem = bangbang.TimeOptimalProblem(A, B, p["x0"], p["xf"], umax=p["umax"],
-                                          umin=p["umin"])
+    p, problem = _seeded(seed)
     sol = bangbang.solve(problem)
     assert sol.success, sol.message
     assert sol.certificate.scope == "local" and sol.certificate.abnormal
