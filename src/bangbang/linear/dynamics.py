@@ -86,6 +86,16 @@ class LinearDynamics:
             self._balancing = _balancing(self.A)
         return self._balancing
 
+    @property
+    def block_norm(self) -> float:
+        """``‖A‖₁`` in the coordinates the exponentials are taken in (:attr:`balancing`);
+        computed once."""
+        if "_block_norm" not in self.__dict__:
+            D = self.balancing
+            self._block_norm = float(np.abs(self.A if D is None else
+                                            self.A * D[None, :] / D[:, None]).sum(axis=0).max())
+        return self._block_norm
+
     def _expm(self, M: np.ndarray) -> np.ndarray:
         """``expm`` of a stack of ``A t`` blocks (``(k, n, n)``) or of augmented arc
         matrices (``(k, n + 1, n + 1)``), in balanced coordinates when :attr:`balancing`
@@ -196,10 +206,7 @@ class LinearDynamics:
         n = self.n
         D = self.balancing
         column = np.abs(M[:, :n, n] if D is None else M[:, :n, n] / D).sum(axis=1)
-        if "_block_norm" not in self.__dict__:
-            self._block_norm = float(np.abs(self.A if D is None else
-                                            self.A * D[None, :] / D[:, None]).sum(axis=0).max())
-        size = np.abs(np.asarray(durations, dtype=float).reshape(-1)) * (self._block_norm or 1.0)
+        size = np.abs(np.asarray(durations, dtype=float).reshape(-1)) * (self.block_norm or 1.0)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             _, exponent = np.frexp(column / size)
         ratio = np.where((column > 0) & (size > 0), np.ldexp(1.0, exponent), 1.0)

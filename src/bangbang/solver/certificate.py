@@ -998,9 +998,7 @@ def _rounding_of_end(problem: Problem, context) -> np.ndarray:
     # of the maps after it
     error = np.zeros(n + 1)
     later = np.eye(n + 1)
-    A = problem.dynamics.A
-    D = getattr(problem.dynamics, "balancing", None)
-    norm = float(np.abs(A if D is None else A * D[None, :] / D[:, None]).sum(axis=0).max())
+    norm = problem.dynamics.block_norm
     for k in range(len(maps) - 1, -1, -1):
         local = np.abs(maps[k]) @ np.append(np.abs(nodes[k]), 1.0)
         # e^M's relative condition number is about ‖M‖ (Higham, Functions of Matrices, 10.2)
